@@ -1,0 +1,37 @@
+//! # behave-geom
+//!
+//! The geometry kernel every other behave-rs crate builds on.
+//!
+//! Conventions (see ARCHITECTURE.md): metres; `f32` for stored geometry ([`TriMesh`]), `f64` inside
+//! solvers; rotations are axis-angle at interfaces and 3×3 matrices are row-major when flattened;
+//! the BEHAVE world frame is the Kinect k1 colour camera (x right, y down, z forward) and a
+//! camera's `config.json` maps camera → world (`p_world = R p_cam + t`).
+//!
+//! Modules:
+//! - [`rotation`]: Rodrigues exp/log (stable near 0 and π) with the analytic derivative, quaternions, SO(3) projection.
+//! - [`transform`]: rigid and similarity transforms, similarity Procrustes (Umeyama with reflection fix).
+//! - [`camera`]: pinhole + OpenCV 8-coefficient distortion, BEHAVE `config.json`/`calibration.json`, ray tables.
+//! - [`mesh`]: triangle meshes, normals, seeded area-weighted surface sampling.
+//! - [`ply`], [`obj`]: mesh and point-cloud file formats.
+//! - [`spatial`]: closest point on mesh (BVH, refit), KNN, inside/outside, voxel grids.
+//! - [`raster`]: multi-threaded z-buffer rasteriser (depth, instance id, face id, barycentrics).
+//! - [`timing`]: the median-of-N timer the benchmarks share.
+
+pub mod camera;
+pub mod error;
+pub mod mesh;
+pub mod obj;
+pub mod ply;
+pub mod raster;
+pub mod rotation;
+pub mod spatial;
+pub mod timing;
+pub mod transform;
+
+pub use camera::{Camera, Intrinsics, RayTable};
+pub use error::{GeomError, Result};
+pub use mesh::TriMesh;
+pub use transform::{Rigid, Similarity};
+
+/// Re-export of nalgebra, so downstream crates use the same version.
+pub use nalgebra;
