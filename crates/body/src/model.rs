@@ -1,4 +1,7 @@
-//! The body-model type shared by SMPL, SMPL-H, SMPL-X and the open default body.
+//! The body-model type shared by SMPL, SMPL-H, SMPL-X and the open default body, its
+//! parameters ([`BodyParams`]) and the output of a forward pass ([`Posed`]).
+
+use crate::error::{BodyError, Result};
 
 /// Which family a [`Body`] belongs to (decides pose layout and joint naming).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -92,4 +95,83 @@ impl Body {
     pub fn pose_dim(&self) -> usize {
         3 * self.num_joints()
     }
+}
+
+/// Parameters of one body instance: axis-angle pose, shape coefficients and translation.
+///
+/// `pose` has `3 J` entries (radians, axis-angle per joint in joint order, root first);
+/// `betas` has at most `num_betas` entries (missing trailing ones are zero); `trans` is added to
+/// every posed vertex and joint (metres), with no root recentering (BEHAVE's convention).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BodyParams {
+    /// Axis-angle per joint, `3 J` values, radians.
+    pub pose: Vec<f64>,
+    /// Shape coefficients (unit-less), at most `num_betas` values.
+    #[serde(default)]
+    pub betas: Vec<f64>,
+    /// Global translation, metres.
+    #[serde(default)]
+    pub trans: [f64; 3],
+}
+
+impl BodyParams {
+    /// The rest pose (zero pose), mean shape (`num_betas` zeros) and zero translation for `body`.
+    pub fn zeros(body: &Body) -> Self {
+        BodyParams {
+            pose: vec![0.0; body.pose_dim()],
+            betas: vec![0.0; body.num_betas],
+            trans: [0.0; 3],
+        }
+    }
+
+    /// Checks the parameters against `body`: pose length `3 J`, at most `num_betas` betas and no
+    /// NaN / infinite value; the error names the field.
+    pub fn validate(&self, body: &Body) -> Result<()> {
+        if self.pose.len() != body.pose_dim() {
+            return Err(BodyError::params(
+                "pose",
+                format!(
+                    "has {} values, the model {} needs 3 x {} joints = {}",
+                    self.pose.len(),
+                    body.name,
+                    body.num_joints(),
+                    body.pose_dim()
+                ),
+            ));
+        }
+        if self.betas.len() > body.num_betas {
+            return Err(BodyError::params(
+                "betas",
+                format!(
+                    "has {} values, the model {} has only {} shape directions",
+                    self.betas.len(),
+                    body.name,
+                    body.num_betas
+                ),
+            ));
+        }
+        for (field, vals) in
+            [("pose", &self.pose[..]), ("betas", &self.betas[..]), ("trans", &self.trans[..])]
+        {
+            if let Some(i) = vals.iter().position(|x| !x.is_finite()) {
+                return Err(BodyError::params(field, format!("value {i} is {}", vals[i])));
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of scalar parameters for `body`: `3 J + num_betas + 3` (the Jacobian column count).
+    pub fn dim(body: &Body) -> usize {
+        body.pose_dim() + body.num_betas + 3
+    }
+}
+
+/// Output of a forward pass: posed vertices and joints in the model's frame plus `trans`, metres.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Posed {
+    /// Posed vertices (all of them for [`Body::forward`]; the requested ones, in request order,
+    /// for [`Body::forward_jacobian`]).
+    pub vertices: Vec<[f64; 3]>,
+    /// Posed joints, one per joint.
+    pub joints: Vec<[f64; 3]>,
 }

@@ -5,7 +5,13 @@
 
 use clap::{Parser, Subcommand};
 
+mod cmd_body;
+mod cmd_data;
 mod cmd_demo;
+mod cmd_eval;
+mod cmd_net;
+mod cmd_synth;
+mod cmd_track;
 
 /// Track people, the objects they handle and their contacts from multi-view RGB-D captures (BEHAVE, CVPR 2022).
 #[derive(Parser, Debug)]
@@ -25,6 +31,28 @@ struct Cli {
 enum Command {
     /// Simulate a small capture, track it, evaluate it and render pictures (the README's main job).
     Demo(cmd_demo::Args),
+    /// Body models: info, export, pose, and building the open default body.
+    Body(cmd_body::BodyArgs),
+    /// Simulate BEHAVE-format captures with exact ground truth.
+    Synth(cmd_synth::SynthArgs),
+    /// Summarise a dataset: sequences, frames, cameras, objects, and what is missing or malformed.
+    Info(cmd_data::InfoArgs),
+    /// Lift masked RGB-D to fused human and object point clouds.
+    Lift(cmd_data::LiftArgs),
+    /// Annotate human-object contacts on the fits (BEHAVE's 2 cm rule).
+    Contacts(cmd_data::ContactsArgs),
+    /// Track the body and object through sequences.
+    Track(cmd_track::TrackArgs),
+    /// Score predictions against ground truth (BEHAVE / CHORE / window protocols).
+    Eval(cmd_eval::EvalArgs),
+    /// Draw predictions over the camera images.
+    Render(cmd_eval::RenderArgs),
+    /// Plot an evaluation JSON (per-frame curves, per-object bars).
+    Plot(cmd_eval::PlotArgs),
+    /// Train the network.
+    Train(cmd_net::TrainArgs),
+    /// Run the network on one frame and write its predictions for inspection.
+    Predict(cmd_net::PredictArgs),
 }
 
 fn init_logging(verbose: u8) {
@@ -50,6 +78,17 @@ fn main() -> std::process::ExitCode {
     }
     let result = match cli.command {
         Command::Demo(a) => cmd_demo::run(a),
+        Command::Body(a) => cmd_body::run_body(a),
+        Command::Synth(a) => cmd_synth::run_synth(a),
+        Command::Info(a) => cmd_data::run_info(a),
+        Command::Lift(a) => cmd_data::run_lift(a),
+        Command::Contacts(a) => cmd_data::run_contacts(a),
+        Command::Track(a) => cmd_track::run_track(a),
+        Command::Eval(a) => cmd_eval::run_eval(a),
+        Command::Render(a) => cmd_eval::run_render(a),
+        Command::Plot(a) => cmd_eval::run_plot(a),
+        Command::Train(a) => cmd_net::run_train(a),
+        Command::Predict(a) => cmd_net::run_predict(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

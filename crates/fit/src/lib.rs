@@ -1,3 +1,38 @@
 //! # behave-fit
 //!
-//! Fitting and tracking: a robust Levenberg-Marquardt solver, body and object energies, initialisation and the per-frame tracker.
+//! Fitting and tracking: a robust Levenberg–Marquardt solver, body and object energies,
+//! initialisation and the per-frame tracker (the paper's "fit to input" baseline, §4/§5).
+//!
+//! Overview:
+//! - [`solver`]: damped Gauss–Newton / LM over pluggable [`solver::Term`]s with robust losses
+//!   ([`robust`]), frozen parameter blocks ([`params`]) and per-term energy reports;
+//! - [`model`]: the [`model::BodyModel`] trait the solver poses, and one shared evaluation
+//!   ([`model::Eval`]) with exact Jacobians;
+//! - [`terms`]: the energies (priors, point targets, ...);
+//! - [`prior`]: the pose prior learned from the simulator's training motions;
+//! - [`config`]: weights, losses and caps from TOML/JSON with documented defaults.
+
+pub mod config;
+pub mod error;
+pub mod frame;
+pub mod geometry;
+pub mod init;
+pub mod model;
+pub mod params;
+pub mod prior;
+pub mod robust;
+pub mod solver;
+pub mod terms;
+
+#[cfg(test)]
+mod testutil;
+#[cfg(test)]
+mod tests;
+#[cfg(test)]
+mod tests_terms;
+#[cfg(test)]
+mod tests_frame;
+
+pub use config::FitConfig;
+pub use error::{FitError, Result};
+pub use params::{Blocks, Layout, State};

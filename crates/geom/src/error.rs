@@ -30,7 +30,11 @@ pub enum GeomError {
 
 impl GeomError {
     /// Shorthand for [`GeomError::Field`].
-    pub fn field(path: impl Into<PathBuf>, field: impl Into<String>, msg: impl Into<String>) -> Self {
+    pub fn field(
+        path: impl Into<PathBuf>,
+        field: impl Into<String>,
+        msg: impl Into<String>,
+    ) -> Self {
         GeomError::Field { path: path.into(), field: field.into(), msg: msg.into() }
     }
     /// Shorthand for [`GeomError::Io`].

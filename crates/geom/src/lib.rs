@@ -30,7 +30,7 @@ pub mod transform;
 
 pub use camera::{Camera, Intrinsics, RayTable};
 pub use error::{GeomError, Result};
-pub use mesh::TriMesh;
+pub use mesh::{SurfaceSamples, TriMesh};
 pub use transform::{Rigid, Similarity};
 
 /// Re-export of nalgebra, so downstream crates use the same version.

@@ -1,0 +1,259 @@
+//! Fitting configuration: per-term weights and robust losses, solver caps, initialisation and
+//! tracking settings. Read from TOML (`.toml`) or JSON (anything else) with every field optional;
+//! missing fields take the documented defaults of [`FitConfig::default`].
+//!
+//! Example (TOML):
+//! ```toml
+//! [solver]
+//! max_iters = 15
+//! [terms.scan_to_body]
+//! weight = 1.0
+//! loss = { kind = "geman_mcclure", sigma = 0.05 }
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{FitError, Result};
+use crate::robust::Loss;
+use crate::solver::SolverConfig;
+
+/// Weight and loss of one energy term.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TermConfig {
+    /// Weight `w_t ≥ 0` (0 disables the term).
+    pub weight: f64,
+    /// Robust loss on each residual group.
+    #[serde(default)]
+    pub loss: Loss,
+}
+
+impl TermConfig {
+    fn new(weight: f64, loss: Loss) -> TermConfig {
+        TermConfig { weight, loss }
+    }
+}
+
+/// Weights and losses of all terms. Residual units: metres for 3-D terms, pixels for E^J2D,
+/// radians for pose terms, unitless for betas. Defaults are chosen so that a 1 cm surface
+/// residual, a ~3 px reprojection residual and a 1σ prior deviation cost about the same.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Terms {
+    /// Body scan→model point-to-plane (metres). Default 1e4, Geman–McClure σ = 5 cm.
+    pub scan_to_body: TermConfig,
+    /// Body model→scan for camera-visible vertices (metres). Default 5e3, Geman–McClure σ = 5 cm.
+    pub body_to_scan: TermConfig,
+    /// Multi-view 2-D keypoints, OpenPose-confidence weighted (pixels at full 2048×1536 scale
+    /// are normalised by image width / 2048). Default 0.01, Huber δ = 10 px.
+    pub keypoints_2d: TermConfig,
+    /// 3-D keypoints (triangulated; used by the initialiser's IK). Default 1e3, Huber δ = 10 cm.
+    pub keypoints_3d: TermConfig,
+    /// Gaussian pose prior (Mahalanobis, unitless). Default 1.0.
+    pub pose_prior: TermConfig,
+    /// Soft joint-limit hinge (radians). Default 100.
+    pub joint_limits: TermConfig,
+    /// Shape prior ‖β‖². Default 1.0.
+    pub shape_prior: TermConfig,
+    /// Object scan→mesh point-to-plane (metres). Default 1e4, Geman–McClure σ = 5 cm.
+    pub obj_scan_to_mesh: TermConfig,
+    /// Object mesh→scan for camera-visible vertices (metres). Default 5e3, Geman–McClure σ = 5 cm.
+    pub obj_mesh_to_scan: TermConfig,
+    /// Body–object interpenetration (metres of depth). Default 0 (off).
+    pub penetration: TermConfig,
+    /// Temporal smoothness of the body to the previous frame (radians/metres). Default 0 (off).
+    pub temporal_body: TermConfig,
+    /// Temporal smoothness of the object to the previous frame. Default 0 (off).
+    pub temporal_object: TermConfig,
+    /// Settings of further terms by name (the network-guided terms read theirs here).
+    pub extra: BTreeMap<String, TermConfig>,
+}
+
+impl Default for Terms {
+    fn default() -> Self {
+        let gm = |s| Loss::GemanMcClure { sigma: s };
+        Terms {
+            scan_to_body: TermConfig::new(1e4, gm(0.05)),
+            body_to_scan: TermConfig::new(5e3, gm(0.05)),
+            keypoints_2d: TermConfig::new(0.01, Loss::Huber { delta: 10.0 }),
+            keypoints_3d: TermConfig::new(1e3, Loss::Huber { delta: 0.1 }),
+            pose_prior: TermConfig::new(1.0, Loss::L2),
+            joint_limits: TermConfig::new(100.0, Loss::L2),
+            shape_prior: TermConfig::new(1.0, Loss::L2),
+            obj_scan_to_mesh: TermConfig::new(1e4, gm(0.05)),
+            obj_mesh_to_scan: TermConfig::new(5e3, gm(0.05)),
+            penetration: TermConfig::new(0.0, Loss::L2),
+            temporal_body: TermConfig::new(0.0, Loss::L2),
+            temporal_object: TermConfig::new(0.0, Loss::L2),
+            extra: BTreeMap::new(),
+        }
+    }
+}
+
+/// Initialisation settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InitConfig {
+    /// Minimum OpenPose confidence of a 2-D keypoint used for triangulation and E^J2D.
+    pub min_keypoint_conf: f64,
+    /// Re-initialise a frame from scratch when its final cost exceeds this multiple of the
+    /// previous frame's final cost (and keep the better of the two fits).
+    pub reinit_cost_ratio: f64,
+}
+
+impl Default for InitConfig {
+    fn default() -> Self {
+        InitConfig { min_keypoint_conf: 0.3, reinit_cost_ratio: 3.0 }
+    }
+}
+
+/// Data sub-sampling (bounds the cost per iteration).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SamplingConfig {
+    /// Maximum person scan points used per frame (deterministic stride subsampling).
+    pub max_body_points: usize,
+    /// Maximum object scan points used per frame.
+    pub max_object_points: usize,
+}
+
+impl Default for SamplingConfig {
+    fn default() -> Self {
+        SamplingConfig { max_body_points: 2000, max_object_points: 1500 }
+    }
+}
+
+/// The whole fitting configuration (`behave track --config F`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct FitConfig {
+    /// Solver caps and tolerances.
+    pub solver: SolverConfig,
+    /// Term weights and losses.
+    pub terms: Terms,
+    /// Initialisation.
+    pub init: InitConfig,
+    /// Data sub-sampling.
+    pub sampling: SamplingConfig,
+}
+
+impl FitConfig {
+    /// Reads a config: TOML when the extension is `.toml`, JSON otherwise.
+    pub fn load(path: &Path) -> Result<FitConfig> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| FitError::Config { path: path.into(), msg: e.to_string() })?;
+        let is_toml = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+        let cfg = Self::parse(&text, is_toml)
+            .map_err(|msg| FitError::Config { path: path.into(), msg })?;
+        cfg.validate().map_err(|msg| FitError::Config { path: path.into(), msg })?;
+        Ok(cfg)
+    }
+
+    /// Parses TOML (`is_toml`) or JSON text. On a type error the message names the field as
+    /// `section.key` (each key is tried on its own to find the culprit).
+    pub fn parse(text: &str, is_toml: bool) -> std::result::Result<FitConfig, String> {
+        let value: serde_json::Value = if is_toml {
+            toml::from_str(text).map_err(|e| e.to_string())?
+        } else {
+            serde_json::from_str(text).map_err(|e| e.to_string())?
+        };
+        match serde_json::from_value::<FitConfig>(value.clone()) {
+            Ok(c) => Ok(c),
+            Err(e) => Err(locate_error(&value).unwrap_or_else(|| e.to_string())),
+        }
+    }
+
+    /// Checks weights (finite, ≥ 0) and loss parameters.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let t = &self.terms;
+        let named = [
+            ("scan_to_body", t.scan_to_body),
+            ("body_to_scan", t.body_to_scan),
+            ("keypoints_2d", t.keypoints_2d),
+            ("keypoints_3d", t.keypoints_3d),
+            ("pose_prior", t.pose_prior),
+            ("joint_limits", t.joint_limits),
+            ("shape_prior", t.shape_prior),
+            ("obj_scan_to_mesh", t.obj_scan_to_mesh),
+            ("obj_mesh_to_scan", t.obj_mesh_to_scan),
+            ("penetration", t.penetration),
+            ("temporal_body", t.temporal_body),
+            ("temporal_object", t.temporal_object),
+        ];
+        let extra = t.extra.iter().map(|(k, v)| (k.as_str(), *v));
+        for (name, tc) in named.into_iter().chain(extra) {
+            if !(tc.weight.is_finite() && tc.weight >= 0.0) {
+                return Err(format!("terms.{name}.weight must be finite and >= 0"));
+            }
+            tc.loss.validate().map_err(|e| format!("terms.{name}.loss: {e}"))?;
+        }
+        if self.solver.max_iters == 0 {
+            return Err("solver.max_iters must be >= 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Finds the first `section.key` whose value alone fails to deserialise, with the error.
+fn locate_error(value: &serde_json::Value) -> Option<String> {
+    let obj = value.as_object()?;
+    for (section, sub) in obj {
+        let Some(sub_obj) = sub.as_object() else {
+            return Some(format!("field `{section}`: expected a table"));
+        };
+        for (key, v) in sub_obj {
+            let mut one = serde_json::Map::new();
+            one.insert(key.clone(), v.clone());
+            let mut top = serde_json::Map::new();
+            top.insert(section.clone(), serde_json::Value::Object(one));
+            if let Err(e) = serde_json::from_value::<FitConfig>(serde_json::Value::Object(top)) {
+                return Some(format!("field `{section}.{key}`: {e}"));
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn toml_and_json_override_only_given_fields() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.toml");
+        std::fs::write(
+            &p,
+            "[solver]\nmax_iters = 7\n[terms.scan_to_body]\nweight = 2.0\nloss = { kind = \"huber\", delta = 0.1 }\n",
+        )
+        .unwrap();
+        let c = FitConfig::load(&p).unwrap();
+        assert_eq!(c.solver.max_iters, 7);
+        assert_eq!(c.terms.scan_to_body.weight, 2.0);
+        assert_eq!(c.terms.scan_to_body.loss, Loss::Huber { delta: 0.1 });
+        assert_eq!(c.terms.shape_prior, FitConfig::default().terms.shape_prior);
+        let j = dir.path().join("c.json");
+        std::fs::write(&j, r#"{"terms": {"penetration": {"weight": 5.0}}}"#).unwrap();
+        let c = FitConfig::load(&j).unwrap();
+        assert_eq!(c.terms.penetration.weight, 5.0);
+        assert_eq!(c.solver, SolverConfig::default());
+    }
+
+    #[test]
+    fn bad_config_names_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.json");
+        std::fs::write(&p, r#"{"terms": {"shape_prior": {"weight": -1.0}}}"#).unwrap();
+        let e = FitConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("shape_prior"), "{e}");
+        std::fs::write(&p, r#"{"solver": {"max_iters": "x"}}"#).unwrap();
+        let e = FitConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("solver.max_iters"), "{e}");
+        std::fs::write(&p, r#"{"terms": {"scan_to_bodyy": {"weight": 1.0}}}"#).unwrap();
+        let e = FitConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("scan_to_bodyy"), "{e}");
+    }
+}

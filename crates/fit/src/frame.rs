@@ -1,0 +1,344 @@
+//! Fitting one frame: the body and the object to the input point clouds and keypoints, from a
+//! cold start (triangulation + IK, PCA hypotheses) or warm-started from the previous frame, with
+//! re-initialisation when the warm fit degrades.
+//!
+//! Order: object (occluded by the warm body when there is one), then the body (the object as
+//! occluder), then a short object refinement with the fitted body as occluder. Missing inputs
+//! are flagged and fitted as far as possible: no person points → keypoints and priors only; no
+//! keypoints → points only (global pose from the point cloud); no object points → the object
+//! keeps its warm pose (or is not fitted).
+
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::config::FitConfig;
+use crate::error::Result;
+use crate::geometry::{ObjectShape, stride_indices};
+use crate::init;
+use crate::model::BodyModel;
+use crate::params::{Blocks, State};
+use crate::prior::PosePrior;
+use crate::solver::{Problem, Report, SolverConfig, solve};
+use crate::terms::body_surface::{BodyToScan, ScanToBody};
+use crate::terms::keypoints2d::{Keypoints2d, View};
+use crate::terms::object::{ObjectToScan, Penetration, ScanToObject};
+use crate::terms::points::Keypoints3d;
+use crate::terms::priors::{JointLimits, PosePriorTerm, ShapePrior, TemporalBody, TemporalObject};
+
+/// Minimum number of points for a cloud to count as present.
+pub const MIN_POINTS: usize = 10;
+
+/// The inputs of one frame (world metres).
+#[derive(Debug, Clone, Default)]
+pub struct FrameInput {
+    /// Fused person point cloud.
+    pub person: Vec<[f64; 3]>,
+    /// Fused object point cloud.
+    pub object: Vec<[f64; 3]>,
+    /// Cameras with their OpenPose BODY_25 detections (empty keypoints when missing).
+    pub views: Vec<View>,
+}
+
+/// What was available and what was done for a frame (written to `fit_info.json`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameStatus {
+    /// Person points used (after subsampling).
+    pub person_points: usize,
+    /// Object points used.
+    pub object_points: usize,
+    /// 2-D detections at or above the confidence threshold.
+    pub keypoints_2d: usize,
+    /// Keypoints triangulated.
+    pub keypoints_3d: usize,
+    /// Flags: `no_person_points`, `no_object_points`, `no_keypoints`, `body_not_fitted`,
+    /// `object_not_fitted`, `cold_start`, `reinitialised`.
+    pub flags: Vec<String>,
+}
+
+impl FrameStatus {
+    /// `ok` when no input was missing, else `partial`.
+    pub fn summary(&self) -> &'static str {
+        let missing = ["no_person_points", "no_object_points", "no_keypoints"];
+        if self.flags.iter().any(|f| missing.contains(&f.as_str())) { "partial" } else { "ok" }
+    }
+}
+
+/// The result of fitting one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameFit {
+    /// Body parameters `[pose, betas, trans]`.
+    pub body: Vec<f64>,
+    /// Object rotation, axis-angle (radians).
+    pub obj_angle: [f64; 3],
+    /// Object translation (metres).
+    pub obj_trans: [f64; 3],
+    /// Availability and flags.
+    pub status: FrameStatus,
+    /// Mean cost per residual group of the body solve (re-initialisation test), if fitted.
+    pub body_quality: Option<f64>,
+    /// Mean cost per residual group of the object solve, if fitted.
+    pub object_quality: Option<f64>,
+    /// Body solve report.
+    pub body_report: Option<Report>,
+    /// Object solve report.
+    pub object_report: Option<Report>,
+}
+
+impl FrameFit {
+    /// The fit as a solver state.
+    pub fn state(&self) -> State {
+        State {
+            body: self.body.clone(),
+            obj_rot: behave_geom::rotation::exp(&Vector3::from(self.obj_angle)),
+            obj_trans: Vector3::from(self.obj_trans),
+        }
+    }
+}
+
+fn quality(r: &Report) -> f64 {
+    let groups: usize = r.terms.iter().map(|t| t.groups).sum();
+    r.final_cost / groups.max(1) as f64
+}
+
+/// Fits frames for one body model and one object.
+pub struct Fitter<'a> {
+    /// The body model.
+    pub model: &'a dyn BodyModel,
+    /// The object template (None: the object is not fitted).
+    pub object: Option<Arc<ObjectShape>>,
+    /// The pose prior.
+    pub prior: PosePrior,
+    /// Weights and caps.
+    pub cfg: FitConfig,
+}
+
+fn subsample(p: &[[f64; 3]], max: usize) -> Vec<[f64; 3]> {
+    stride_indices(p.len(), max).into_iter().map(|i| p[i]).collect()
+}
+
+impl<'a> Fitter<'a> {
+    fn add_priors(&self, p: &mut Problem<'a>) -> Result<()> {
+        let t = &self.cfg.terms;
+        p.add(PosePriorTerm::new(&self.prior, self.model.num_joints(), t.pose_prior)?);
+        p.add(JointLimits::new(&self.prior, t.joint_limits));
+        p.add(ShapePrior::new(t.shape_prior));
+        Ok(())
+    }
+
+    fn solver(&self, max_iters: usize) -> SolverConfig {
+        SolverConfig { max_iters: max_iters.min(self.cfg.solver.max_iters).max(1), ..self.cfg.solver }
+    }
+
+    /// Body solve on the available data; `None` when there is nothing to fit to.
+    fn fit_body(&self, input: &FrameInput, person: &[[f64; 3]], state: &State, prev: Option<&State>) -> Result<Option<(State, Report)>> {
+        let t = &self.cfg.terms;
+        let kp = Keypoints2d::new(
+            self.model.keypoints().to_vec(),
+            input.views.clone(),
+            self.cfg.init.min_keypoint_conf,
+            t.keypoints_2d,
+        );
+        if person.len() < MIN_POINTS && kp.count() == 0 {
+            return Ok(None);
+        }
+        let mut p = Problem::new(self.model, Blocks::body_only());
+        if person.len() >= MIN_POINTS {
+            let faces = self.model.faces().to_vec();
+            p.add(ScanToBody::new(person.to_vec(), faces.clone(), t.scan_to_body));
+            let cams = input.views.iter().map(|v| v.camera.clone()).collect();
+            p.add(BodyToScan::new(
+                person.to_vec(),
+                faces,
+                self.model.num_vertices(),
+                self.cfg.sampling.max_body_points,
+                cams,
+                self.object.clone(),
+                t.body_to_scan,
+            )?);
+        }
+        if kp.count() > 0 {
+            p.add(kp);
+        }
+        self.add_priors(&mut p)?;
+        if let Some(prev) = prev {
+            p.add(TemporalBody::new(prev.body.clone(), t.temporal_body));
+        }
+        Ok(Some(solve(&mut p, state.clone(), &self.cfg.solver)?))
+    }
+
+    /// Object solve (object blocks only) from `state`; `body_occludes` uses the state's body.
+    fn fit_object(&self, input: &FrameInput, object: &[[f64; 3]], state: &State, body_occludes: bool, prev: Option<&State>, iters: usize) -> Result<Option<(State, Report)>> {
+        let Some(model) = &self.object else { return Ok(None) };
+        if object.len() < MIN_POINTS {
+            return Ok(None);
+        }
+        let t = &self.cfg.terms;
+        let mut p = Problem::new(self.model, Blocks::object_only());
+        p.add(ScanToObject::new(object.to_vec(), model.clone(), t.obj_scan_to_mesh));
+        let cams = input.views.iter().map(|v| v.camera.clone()).collect();
+        p.add(ObjectToScan::new(
+            object.to_vec(),
+            model.clone(),
+            self.cfg.sampling.max_object_points,
+            cams,
+            body_occludes,
+            t.obj_mesh_to_scan,
+        )?);
+        if body_occludes {
+            p.add(Penetration::new(model.clone(), self.model.faces().to_vec(), 300, t.penetration));
+        }
+        if let Some(prev) = prev {
+            p.add(TemporalObject::new(prev.obj_rot, prev.obj_trans, t.temporal_object));
+        }
+        Ok(Some(solve(&mut p, state.clone(), &self.solver(iters))?))
+    }
+
+    /// Cold object initialisation: every principal-axis hypothesis gets a short solve; the
+    /// lowest cost wins.
+    fn init_object(&self, input: &FrameInput, object: &[[f64; 3]], state: &State) -> Result<Option<(State, Report)>> {
+        let Some(model) = &self.object else { return Ok(None) };
+        let (Some((cb, b, vb)), Some((_, a, va))) =
+            (init::principal_axes(object), init::principal_axes(&model.vertices))
+        else {
+            return Ok(None);
+        };
+        let mut best: Option<(State, Report)> = None;
+        for r in init::rotation_hypotheses(&a, &va, &b, &vb) {
+            let mut s = state.clone();
+            s.obj_rot = r;
+            s.obj_trans = cb;
+            if let Some((s1, rep)) = self.fit_object(input, object, &s, false, None, 6)? {
+                if best.as_ref().is_none_or(|b| rep.final_cost < b.1.final_cost) {
+                    best = Some((s1, rep));
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    /// Cold body initialisation: global pose from triangulated torso keypoints (else upright at
+    /// the person cloud's centroid), then IK on the triangulated keypoints.
+    fn init_body(&self, input: &FrameInput, person: &[[f64; 3]], status: &mut FrameStatus) -> Result<State> {
+        let mut state = State::zeros(&self.model.layout());
+        let kp_defs = self.model.keypoints();
+        let tri = init::triangulate(&input.views, kp_defs.len(), self.cfg.init.min_keypoint_conf);
+        status.keypoints_3d = tri.iter().flatten().count();
+        match init::global_from_torso(self.model, &state, &tri) {
+            Some(g) => init::place_body(self.model, &mut state, &g.r, &g.t),
+            None => {
+                let c = if person.is_empty() {
+                    Vector3::new(0.0, 0.0, 2.2)
+                } else {
+                    person.iter().fold(Vector3::zeros(), |a, p| a + Vector3::from(*p)) / person.len() as f64
+                };
+                init::place_body(self.model, &mut state, &init::upright_rotation(), &c);
+            }
+        }
+        if status.keypoints_3d >= 4 {
+            let mut p = Problem::new(self.model, Blocks { betas: false, ..Blocks::body_only() });
+            p.add(Keypoints3d::new(kp_defs.to_vec(), tri, self.cfg.terms.keypoints_3d));
+            self.add_priors(&mut p)?;
+            state = solve(&mut p, state, &self.solver(10))?.0;
+        }
+        Ok(state)
+    }
+
+    fn fit_once(&self, input: &FrameInput, warm: Option<&FrameFit>) -> Result<FrameFit> {
+        let mut status = FrameStatus::default();
+        let person = subsample(&input.person, self.cfg.sampling.max_body_points);
+        let object = subsample(&input.object, self.cfg.sampling.max_object_points);
+        status.person_points = person.len();
+        status.object_points = object.len();
+        let defs = self.model.keypoints();
+        status.keypoints_2d = Keypoints2d::new(
+            defs.to_vec(),
+            input.views.clone(),
+            self.cfg.init.min_keypoint_conf,
+            self.cfg.terms.keypoints_2d,
+        )
+        .count();
+        let mut flag = |f: &str| status.flags.push(f.to_string());
+        if person.len() < MIN_POINTS {
+            flag("no_person_points");
+        }
+        if object.len() < MIN_POINTS {
+            flag("no_object_points");
+        }
+        if status.keypoints_2d == 0 {
+            flag("no_keypoints");
+        }
+        let prev = warm.map(FrameFit::state);
+        let mut state = match &prev {
+            Some(p) => p.clone(),
+            None => {
+                status.flags.push("cold_start".into());
+                self.init_body(input, &person, &mut status)?
+            }
+        };
+        let iters = self.cfg.solver.max_iters;
+        let obj = match &prev {
+            Some(p) => self.fit_object(input, &object, &state, true, Some(p), iters)?,
+            None => self.init_object(input, &object, &state)?,
+        };
+        let mut object_report = None;
+        if let Some((s, r)) = obj {
+            state.obj_rot = s.obj_rot;
+            state.obj_trans = s.obj_trans;
+            object_report = Some(r);
+        }
+        let mut body_report = None;
+        match self.fit_body(input, &person, &state, prev.as_ref())? {
+            Some((s, r)) => {
+                state.body = s.body;
+                body_report = Some(r);
+            }
+            None => status.flags.push("body_not_fitted".into()),
+        }
+        if prev.is_none() && object_report.is_some() {
+            let occ = body_report.is_some();
+            if let Some((s, r)) = self.fit_object(input, &object, &state, occ, None, iters)? {
+                state.obj_rot = s.obj_rot;
+                state.obj_trans = s.obj_trans;
+                object_report = Some(r);
+            }
+        }
+        if object_report.is_none() {
+            status.flags.push("object_not_fitted".into());
+        }
+        let angle = behave_geom::rotation::log(&state.obj_rot);
+        Ok(FrameFit {
+            body: state.body,
+            obj_angle: [angle.x, angle.y, angle.z],
+            obj_trans: [state.obj_trans.x, state.obj_trans.y, state.obj_trans.z],
+            status,
+            body_quality: body_report.as_ref().map(quality),
+            object_quality: object_report.as_ref().map(quality),
+            body_report,
+            object_report,
+        })
+    }
+
+    /// Fits one frame. With `warm` (the previous frame's fit) it warm-starts; when the warm
+    /// fit's mean cost per residual exceeds `init.reinit_cost_ratio` times the previous frame's
+    /// (body or object), the frame is also fitted from a cold start and the better fit is kept
+    /// (flag `reinitialised`).
+    pub fn fit(&self, input: &FrameInput, warm: Option<&FrameFit>) -> Result<FrameFit> {
+        let Some(w) = warm else { return self.fit_once(input, None) };
+        let fit = self.fit_once(input, Some(w))?;
+        let ratio = self.cfg.init.reinit_cost_ratio;
+        let degraded = |q: Option<f64>, p: Option<f64>| {
+            matches!((q, p), (Some(q), Some(p)) if q > ratio * p.max(1e-12))
+        };
+        if degraded(fit.body_quality, w.body_quality) || degraded(fit.object_quality, w.object_quality) {
+            let mut cold = self.fit_once(input, None)?;
+            let total = |f: &FrameFit| f.body_quality.unwrap_or(0.0) + f.object_quality.unwrap_or(0.0);
+            if total(&cold) < total(&fit) {
+                cold.status.flags.push("reinitialised".into());
+                return Ok(cold);
+            }
+        }
+        Ok(fit)
+    }
+}

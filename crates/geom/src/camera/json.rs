@@ -1,0 +1,314 @@
+//! BEHAVE calibration files: `calibs/<Date>/config/<k>/config.json` (extrinsics, camera → world)
+//! and `calibs/intrinsics/<k>/calibration.json` (intrinsics). Reference: behave_format.md §2.
+
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+use serde_json::{Value, json};
+
+use super::Intrinsics;
+use crate::error::{GeomError, Result};
+use crate::rotation;
+use crate::transform::Rigid;
+
+/// Largest accepted `|RᵀR − I|` entry and `|det R − 1|` for a `config.json` rotation.
+const ORTHO_TOL: f64 = 1e-4;
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| GeomError::io(path, e))
+}
+
+fn parse_json(text: &str, name: &Path) -> Result<Value> {
+    serde_json::from_str(&python_literals_to_null(text))
+        .map_err(|e| GeomError::field(name, "<json>", format!("not valid JSON: {e}")))
+}
+
+/// Python's `json.dump` writes `NaN`, `Infinity` and `-Infinity`, which are not JSON; they become
+/// `null` (outside strings) so the field reader reports them as non-numeric entries by name.
+fn python_literals_to_null(text: &str) -> std::borrow::Cow<'_, str> {
+    if !(text.contains("NaN") || text.contains("Infinity")) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut in_str = false;
+    let mut escaped = false;
+    let mut rest = text;
+    while let Some(c) = rest.chars().next() {
+        if in_str {
+            out.push(c);
+            if escaped {
+                escaped = false;
+            } else if c == '\\' {
+                escaped = true;
+            } else if c == '"' {
+                in_str = false;
+            }
+            rest = &rest[c.len_utf8()..];
+            continue;
+        }
+        if c == '"' {
+            in_str = true;
+        }
+        let lit = ["-Infinity", "Infinity", "NaN"].into_iter().find(|l| rest.starts_with(l));
+        if let Some(l) = lit {
+            out.push_str("null");
+            rest = &rest[l.len()..];
+        } else {
+            out.push(c);
+            rest = &rest[c.len_utf8()..];
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// Reads `obj[key]` as `n` finite numbers; `field` is the name used in errors.
+fn numbers(obj: &Value, key: &str, field: &str, n: usize, name: &Path) -> Result<Vec<f64>> {
+    let v = obj.get(key).ok_or_else(|| GeomError::field(name, field, "missing"))?;
+    let arr = v
+        .as_array()
+        .ok_or_else(|| GeomError::field(name, field, format!("expected an array, got {v}")))?;
+    if arr.len() != n {
+        return Err(GeomError::field(
+            name,
+            field,
+            format!("expected {n} numbers, got {}", arr.len()),
+        ));
+    }
+    arr.iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let f = x.as_f64().ok_or_else(|| {
+                GeomError::field(name, field, format!("entry {i} is not a number: {x}"))
+            })?;
+            if f.is_finite() {
+                Ok(f)
+            } else {
+                Err(GeomError::field(name, field, format!("entry {i} is not finite")))
+            }
+        })
+        .collect()
+}
+
+/// Reads `obj[key]` as one finite number.
+fn number(obj: &Value, key: &str, field: &str, name: &Path) -> Result<f64> {
+    let v = obj.get(key).ok_or_else(|| GeomError::field(name, field, "missing"))?;
+    let f =
+        v.as_f64().ok_or_else(|| GeomError::field(name, field, format!("not a number: {v}")))?;
+    if f.is_finite() { Ok(f) } else { Err(GeomError::field(name, field, "not finite")) }
+}
+
+/// Parses the text of a `{"rotation": [9, row-major], "translation": [3]}` object (camera → world,
+/// metres). `name` is the file name used in errors. Errors name the field: missing, wrong length,
+/// non-numeric or non-finite entries, or a rotation that is not orthonormal with det +1 (tolerance 1e-4).
+pub fn parse_config_json(text: &str, name: &Path) -> Result<Rigid> {
+    let v = parse_json(text, name)?;
+    rigid_from_value(&v, "", name)
+}
+
+fn rigid_from_value(v: &Value, prefix: &str, name: &Path) -> Result<Rigid> {
+    if !v.is_object() {
+        let field = if prefix.is_empty() {
+            "<root>".to_string()
+        } else {
+            prefix.trim_end_matches('.').to_string()
+        };
+        return Err(GeomError::field(name, field, "expected a JSON object"));
+    }
+    let rf = format!("{prefix}rotation");
+    let tf = format!("{prefix}translation");
+    let r = numbers(v, "rotation", &rf, 9, name)?;
+    let t = numbers(v, "translation", &tf, 3, name)?;
+    let mut a = [0.0; 9];
+    a.copy_from_slice(&r);
+    let r = rotation::from_row_major(&a);
+    let err = (r.transpose() * r - Matrix3::identity()).abs().max();
+    let det = r.determinant();
+    if err > ORTHO_TOL || (det - 1.0).abs() > ORTHO_TOL {
+        return Err(GeomError::field(
+            name,
+            rf,
+            format!(
+                "not a rotation: max |RᵀR − I| = {err:.3e}, det = {det:.6} (need orthonormal, det +1)"
+            ),
+        ));
+    }
+    Ok(Rigid { r, t: Vector3::new(t[0], t[1], t[2]) })
+}
+
+/// Reads a BEHAVE `config.json`: the camera → world transform (`p_world = R p_cam + t`).
+pub fn read_config_json(path: &Path) -> Result<Rigid> {
+    parse_config_json(&read_text(path)?, path)
+}
+
+fn rigid_value(t: &Rigid) -> Value {
+    json!({ "rotation": rotation::to_row_major(&t.r).to_vec(), "translation": [t.t.x, t.t.y, t.t.z] })
+}
+
+/// The text of a BEHAVE `config.json` for a camera → world transform (rotation row-major).
+/// Numbers are printed with shortest round-trip precision, so reading it back is exact.
+pub fn config_json(t: &Rigid) -> String {
+    let mut s = serde_json::to_string_pretty(&rigid_value(t)).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+/// Writes [`config_json`] to `path` atomically.
+pub fn write_config_json(path: &Path, t: &Rigid) -> Result<()> {
+    behave_jobs::atomic_write(path, config_json(t).as_bytes()).map_err(job_err(path))
+}
+
+pub(crate) fn job_err(path: &Path) -> impl FnOnce(behave_jobs::JobError) -> GeomError + '_ {
+    move |e| match e {
+        behave_jobs::JobError::Io { source, .. } => GeomError::io(path, source),
+        other => GeomError::field(path, "<write>", other.to_string()),
+    }
+}
+
+/// Parses the text of a BEHAVE `calibration.json` and returns its colour intrinsics.
+///
+/// Reads `color.{width, height, fx, fy, cx, cy, opencv}`; `opencv` is
+/// `[fx, fy, cx, cy, <OpenCV distCoeffs>]` where the coefficients (`opencv[4..]`, as BEHAVE passes
+/// them to `cv2.projectPoints`) are 4, 5 or 8 values in OpenCV order `k1, k2, p1, p2[, k3[, k4, k5, k6]]`
+/// (missing trailing ones are zero). Other keys are ignored. Errors name the field.
+pub fn parse_calibration_json(text: &str, name: &Path) -> Result<Intrinsics> {
+    let v = parse_json(text, name)?;
+    let c = v.get("color").ok_or_else(|| GeomError::field(name, "color", "missing"))?;
+    if !c.is_object() {
+        return Err(GeomError::field(name, "color", "expected a JSON object"));
+    }
+    let size = |key: &str| -> Result<u32> {
+        let field = format!("color.{key}");
+        let f = number(c, key, &field, name)?;
+        if f >= 1.0 && f <= 1e6 && f.fract() == 0.0 {
+            Ok(f as u32)
+        } else {
+            Err(GeomError::field(name, field, format!("expected a positive integer, got {f}")))
+        }
+    };
+    let width = size("width")?;
+    let height = size("height")?;
+    let num = |key: &str| number(c, key, &format!("color.{key}"), name);
+    let (fx, fy, cx, cy) = (num("fx")?, num("fy")?, num("cx")?, num("cy")?);
+    for (k, f) in [("fx", fx), ("fy", fy)] {
+        if !(f > 0.0) {
+            return Err(GeomError::field(
+                name,
+                format!("color.{k}"),
+                format!("focal length must be > 0, got {f}"),
+            ));
+        }
+    }
+    let ocv = c.get("opencv").ok_or_else(|| GeomError::field(name, "color.opencv", "missing"))?;
+    let len = ocv.as_array().map(|a| a.len()).unwrap_or(0);
+    if ![8, 9, 12].contains(&len) {
+        return Err(GeomError::field(
+            name,
+            "color.opencv",
+            format!(
+                "expected 12 numbers [fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6] (or 8/9), got {ocv}"
+            ),
+        ));
+    }
+    let vals = numbers(c, "opencv", "color.opencv", len, name)?;
+    let mut dist = [0.0; 8];
+    dist[..len - 4].copy_from_slice(&vals[4..]);
+    Ok(Intrinsics { width, height, fx, fy, cx, cy, dist })
+}
+
+/// Reads the colour intrinsics of a BEHAVE `calibration.json` (see [`parse_calibration_json`]).
+pub fn read_calibration_json(path: &Path) -> Result<Intrinsics> {
+    parse_calibration_json(&read_text(path)?, path)
+}
+
+fn intrinsics_value(k: &Intrinsics) -> Value {
+    let mut opencv = vec![k.fx, k.fy, k.cx, k.cy];
+    opencv.extend_from_slice(&k.dist);
+    json!({
+        "width": k.width, "height": k.height,
+        "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
+        "codx": 0.0, "cody": 0.0,
+        "opencv": opencv,
+    })
+}
+
+/// The text of a BEHAVE-style `calibration.json` for colour intrinsics `k`.
+///
+/// Besides `color` it writes the keys BEHAVE's files have: `depth` (the same intrinsics, since
+/// BEHAVE's released depth maps are registered to the colour camera at colour resolution),
+/// and `color_to_depth` / `depth_to_color` (identity, for the same reason).
+pub fn calibration_json(k: &Intrinsics) -> String {
+    let ident = rigid_value(&Rigid::identity());
+    let v = json!({
+        "color": intrinsics_value(k),
+        "depth": intrinsics_value(k),
+        "color_to_depth": ident,
+        "depth_to_color": ident,
+    });
+    let mut s = serde_json::to_string_pretty(&v).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+/// Writes [`calibration_json`] to `path` atomically.
+pub fn write_calibration_json(path: &Path, k: &Intrinsics) -> Result<()> {
+    behave_jobs::atomic_write(path, calibration_json(k).as_bytes()).map_err(job_err(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p() -> &'static Path {
+        Path::new("cfg.json")
+    }
+
+    #[test]
+    fn errors_name_field() {
+        let cases = [
+            (r#"{"translation": [0,0,0]}"#, "rotation"),
+            (r#"{"rotation": [1,0,0,0,1,0,0,0], "translation": [0,0,0]}"#, "rotation"),
+            (r#"{"rotation": [1,0,0,0,1,0,0,0,"x"], "translation": [0,0,0]}"#, "rotation"),
+            (r#"{"rotation": [1,0,0,0,1,0,0,0,1], "translation": [0,0]}"#, "translation"),
+            (r#"{"rotation": [2,0,0,0,1,0,0,0,1], "translation": [0,0,0]}"#, "rotation"),
+            (r#"{"rotation": [-1,0,0,0,1,0,0,0,1], "translation": [0,0,0]}"#, "rotation"),
+            (r#"{"rotation": [1,0,0,0,1,0,0,0,1], "translation": [0,NaN,0]}"#, "translation"),
+            (r#"{"rotation": [1,0,0,0,1,0,0,0,1], "translation": [0,0,0"#, "<json>"),
+            (r#"[1,2]"#, "<root>"),
+        ];
+        for (text, field) in cases {
+            match parse_config_json(text, p()) {
+                Err(GeomError::Field { path, field: f, .. }) => {
+                    assert_eq!(path, p(), "{text}");
+                    assert_eq!(f, field, "{text}");
+                }
+                other => panic!("{text}: expected field error, got {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn calibration_errors_name_field() {
+        let good = calibration_json(&Intrinsics::behave_k1());
+        assert!(parse_calibration_json(&good, p()).is_ok());
+        let v: Value = serde_json::from_str(&good).unwrap();
+        let mutate = |f: &dyn Fn(&mut Value)| {
+            let mut w = v.clone();
+            f(&mut w);
+            w.to_string()
+        };
+        let cases: Vec<(String, &str)> = vec![
+            (mutate(&|w| drop(w.as_object_mut().unwrap().remove("color"))), "color"),
+            (mutate(&|w| drop(w["color"].as_object_mut().unwrap().remove("fx"))), "color.fx"),
+            (mutate(&|w| w["color"]["fy"] = json!("a")), "color.fy"),
+            (mutate(&|w| w["color"]["width"] = json!(-3)), "color.width"),
+            (mutate(&|w| w["color"]["opencv"] = json!([1, 2, 3])), "color.opencv"),
+            (mutate(&|w| w["color"]["opencv"][7] = json!(null)), "color.opencv"),
+        ];
+        for (text, field) in cases {
+            match parse_calibration_json(&text, p()) {
+                Err(GeomError::Field { field: f, .. }) => assert_eq!(f, field, "{text}"),
+                other => panic!("{text}: expected field error, got {other:?}"),
+            }
+        }
+    }
+}

@@ -1,0 +1,72 @@
+//! Turning training samples into tensors.
+
+use burn::prelude::*;
+use rand::seq::index::sample as sample_indices;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::Result;
+use crate::input::NetInput;
+use crate::loss::BatchTargets;
+use crate::targets::TrainingSample;
+
+/// A batch ready for the network: voxels, query points in grid coordinates, and targets.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    /// `[B, 2, R, R, R]`.
+    pub voxels: Tensor<5>,
+    /// `[B, N, 3]` grid coordinates (world minus the sample's centre).
+    pub points: Tensor<3>,
+    /// Targets.
+    pub targets: BatchTargets,
+}
+
+/// Builds a batch from samples, drawing `points_per_sample` query points from each (without
+/// replacement when possible; deterministic for the seed).
+pub fn make_batch(
+    samples: &[&TrainingSample],
+    resolution: usize,
+    points_per_sample: usize,
+    seed: u64,
+    device: &Device,
+) -> Result<Batch> {
+    let b = samples.len();
+    let n = points_per_sample;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut vox, mut pts, mut dh, mut dob, mut parts, mut corr, mut orient) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut corr_planar = vec![0f32; b * 3 * n];
+    for (bi, s) in samples.iter().enumerate() {
+        let input = NetInput::new(&s.human_cloud, &s.object_cloud, resolution)?;
+        vox.push(input.tensor(device));
+        let total = s.points.len();
+        let idx: Vec<usize> = if total >= n {
+            sample_indices(&mut rng, total, n).into_vec()
+        } else {
+            (0..n).map(|k| k % total.max(1)).collect()
+        };
+        for (k, &i) in idx.iter().enumerate() {
+            let p = s.points[i];
+            pts.extend([p[0] - input.centre[0], p[1] - input.centre[1], p[2] - input.centre[2]]);
+            dh.push(s.dist_human[i]);
+            dob.push(s.dist_object[i]);
+            parts.push(s.parts[i] as i64);
+            for a in 0..3 {
+                corr_planar[(bi * 3 + a) * n + k] = s.correspondence[i][a];
+            }
+        }
+        orient.extend_from_slice(&s.orientation);
+    }
+    corr.extend(corr_planar);
+    Ok(Batch {
+        voxels: Tensor::cat(vox, 0),
+        points: Tensor::from_data(TensorData::new(pts, [b, n, 3]), device),
+        targets: BatchTargets {
+            dist_human: Tensor::from_data(TensorData::new(dh, [b, n]), device),
+            dist_object: Tensor::from_data(TensorData::new(dob, [b, n]), device),
+            parts: Tensor::from_data(TensorData::new(parts, [b, 1, n]), device),
+            correspondence: Tensor::from_data(TensorData::new(corr, [b, 3, n]), device),
+            orientation: Tensor::from_data(TensorData::new(orient, [b, 9, 1]), device),
+        },
+    })
+}

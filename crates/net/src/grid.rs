@@ -1,0 +1,186 @@
+//! Trilinear sampling of 3-D feature grids at query points (burn only ships 2-D `grid_sample`).
+//!
+//! Convention (`align_corners = true`, zero padding): a feature grid `[B, C, X, Y, Z]` covers the
+//! cube `[-1, 1]³`; grid index `i` along an axis of size `R` sits at coordinate `-1 + 2 i / (R - 1)`.
+//! Axis order is the grid's own (x, y, z): unlike PyTorch's `grid_sample` no coordinate swap is
+//! needed. Samples outside the cube read zeros for the missing corners, as PyTorch's zero padding.
+//!
+//! The corner indices are computed on the host (they carry no gradient); the interpolation weights
+//! are tensor expressions of the query positions, so gradients flow to both the features and the
+//! positions (the object fitting differentiates predicted distances with respect to points).
+
+use burn::prelude::*;
+
+/// Samples `features` `[B, C, X, Y, Z]` at `points` `[B, N, 3]` (coordinates in `[-1, 1]`),
+/// returning `[B, C, N]`.
+///
+/// Non-finite query coordinates read zeros (treated as outside the grid).
+pub fn trilinear(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
+    let [b, c, sx, sy, sz] = features.dims();
+    let [pb, n, three] = points.dims();
+    assert_eq!(pb, b, "points and features must have the same batch size");
+    assert_eq!(three, 3, "points must be [B, N, 3]");
+    let device = features.device();
+    let host: Vec<f32> = points.to_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+    let sizes = [sx, sy, sz];
+
+    // Host side: lower corner per axis and validity of each of the 8 corners.
+    let mut base = vec![0f32; b * n * 3];
+    let mut flat = vec![0i64; b * n * 8];
+    let mut valid = vec![0f32; b * n * 8];
+    for bi in 0..b {
+        for i in 0..n {
+            let p = &host[(bi * n + i) * 3..(bi * n + i) * 3 + 3];
+            let mut lo = [0i64; 3];
+            let mut finite = true;
+            for a in 0..3 {
+                let g = (p[a] + 1.0) * 0.5 * (sizes[a] as f32 - 1.0);
+                if !g.is_finite() {
+                    finite = false;
+                    break;
+                }
+                lo[a] = g.floor() as i64;
+                base[(bi * n + i) * 3 + a] = lo[a] as f32;
+            }
+            for k in 0..8 {
+                let off = [(k >> 2) & 1, (k >> 1) & 1, k & 1];
+                let idx: Vec<i64> = (0..3).map(|a| lo[a] + off[a] as i64).collect();
+                let inside = finite && (0..3).all(|a| idx[a] >= 0 && idx[a] < sizes[a] as i64);
+                let o = (bi * n + i) * 8 + k;
+                if inside {
+                    flat[o] = (idx[0] * sy as i64 + idx[1]) * sz as i64 + idx[2];
+                    valid[o] = 1.0;
+                }
+            }
+        }
+    }
+
+    // Differentiable fractional offsets: frac = g(points) - floor(g).
+    let scale = Tensor::<1>::from_data(
+        TensorData::new(sizes.iter().map(|s| (*s as f32 - 1.0) * 0.5).collect::<Vec<_>>(), [3]),
+        &device,
+    )
+    .reshape([1, 1, 3]);
+    let g = points.add_scalar(1.0).mul(scale);
+    let base = Tensor::<3>::from_data(TensorData::new(base, [b, n, 3]), &device);
+    let frac = g.sub(base).mask_fill_nonfinite();
+    let one_minus = frac.clone().neg().add_scalar(1.0);
+    let fx = [one_minus.clone().narrow(2, 0, 1), frac.clone().narrow(2, 0, 1)];
+    let fy = [one_minus.clone().narrow(2, 1, 1), frac.clone().narrow(2, 1, 1)];
+    let fz = [one_minus.narrow(2, 2, 1), frac.narrow(2, 2, 1)];
+    let mut weights = Vec::with_capacity(8);
+    for k in 0..8 {
+        let (ix, iy, iz) = ((k >> 2) & 1, (k >> 1) & 1, k & 1);
+        weights.push(fx[ix].clone().mul(fy[iy].clone()).mul(fz[iz].clone()));
+    }
+    let valid = Tensor::<3>::from_data(TensorData::new(valid, [b, n, 8]), &device);
+    let weights = Tensor::cat(weights, 2).mul(valid); // [B, N, 8]
+
+    let flat_feat = features.reshape([b, c, sx * sy * sz]);
+    let mut out = Vec::with_capacity(b);
+    for bi in 0..b {
+        let idx = Tensor::<1, Int>::from_data(
+            TensorData::new(flat[bi * n * 8..(bi + 1) * n * 8].to_vec(), [n * 8]),
+            &device,
+        );
+        let f = flat_feat.clone().narrow(0, bi, 1).reshape([c, sx * sy * sz]);
+        let corners = f.select(1, idx).reshape([c, n, 8]);
+        let w = weights.clone().narrow(0, bi, 1).reshape([1, n, 8]);
+        out.push(corners.mul(w).sum_dim(2).reshape([1, c, n]));
+    }
+    Tensor::cat(out, 0)
+}
+
+/// Replaces non-finite entries by zero (queries with NaN coordinates read zeros).
+trait MaskNonFinite {
+    fn mask_fill_nonfinite(self) -> Self;
+}
+
+impl MaskNonFinite for Tensor<3> {
+    fn mask_fill_nonfinite(self) -> Self {
+        let bad = self.clone().is_nan().bool_or(self.clone().is_inf());
+        self.mask_fill(bad, 0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grid holding the linear field `f(x, y, z) = a·p + b` per channel.
+    fn linear_grid(r: [usize; 3], device: &Device) -> (Tensor<5>, [[f32; 4]; 2]) {
+        let coef = [[0.5f32, -1.0, 2.0, 0.25], [-0.3, 0.7, 0.1, -1.0]];
+        let mut data = Vec::new();
+        for c in coef.iter() {
+            for ix in 0..r[0] {
+                for iy in 0..r[1] {
+                    for iz in 0..r[2] {
+                        let p = [ix, iy, iz]
+                            .iter()
+                            .zip(r.iter())
+                            .map(|(i, s)| -1.0 + 2.0 * *i as f32 / (*s as f32 - 1.0))
+                            .collect::<Vec<_>>();
+                        data.push(c[0] * p[0] + c[1] * p[1] + c[2] * p[2] + c[3]);
+                    }
+                }
+            }
+        }
+        (Tensor::from_data(TensorData::new(data, [1, 2, r[0], r[1], r[2]]), device), coef)
+    }
+
+    #[test]
+    fn exact_on_linear_fields_and_zero_outside() {
+        let device = Device::flex();
+        let (grid, coef) = linear_grid([5, 6, 7], &device);
+        let pts = vec![0.1f32, -0.2, 0.3, -0.99, 0.99, 0.0, 0.5, 0.5, -0.5, 3.0, 0.0, 0.0];
+        let points = Tensor::<3>::from_data(TensorData::new(pts.clone(), [1, 4, 3]), &device);
+        let out: Vec<f32> = trilinear(grid, points).to_data().try_to_vec::<f32>().unwrap();
+        for c in 0..2 {
+            for i in 0..3 {
+                let p = &pts[i * 3..i * 3 + 3];
+                let want = coef[c][0] * p[0] + coef[c][1] * p[1] + coef[c][2] * p[2] + coef[c][3];
+                assert!((out[c * 4 + i] - want).abs() < 1e-5, "c{c} i{i}: {} vs {want}", out[c * 4 + i]);
+            }
+            assert_eq!(out[c * 4 + 3], 0.0, "outside the grid reads zero");
+        }
+    }
+
+    #[test]
+    fn gradients_match_finite_differences() {
+        let device = Device::flex().autodiff();
+        let r = [4usize, 5, 3];
+        let vals: Vec<f32> = (0..r[0] * r[1] * r[2]).map(|i| ((i * 37 % 11) as f32 * 0.3).sin()).collect();
+        let feat = Tensor::<5>::from_data(TensorData::new(vals.clone(), [1, 1, r[0], r[1], r[2]]), &device)
+            .require_grad();
+        let p0 = vec![0.13f32, -0.41, 0.27];
+        let pts = Tensor::<3>::from_data(TensorData::new(p0.clone(), [1, 1, 3]), &device).require_grad();
+        let out = trilinear(feat.clone(), pts.clone()).sum();
+        let grads = out.backward();
+        let gp: Vec<f32> = pts.grad(&grads).unwrap().to_data().try_to_vec::<f32>().unwrap();
+        let gf: Vec<f32> = feat.grad(&grads).unwrap().to_data().try_to_vec::<f32>().unwrap();
+        // Finite differences on a plain device.
+        let plain = Device::flex();
+        let eval = |p: &[f32], v: &[f32]| -> f32 {
+            let f = Tensor::<5>::from_data(TensorData::new(v.to_vec(), [1, 1, r[0], r[1], r[2]]), &plain);
+            let q = Tensor::<3>::from_data(TensorData::new(p.to_vec(), [1, 1, 3]), &plain);
+            trilinear(f, q).into_scalar::<f32>()
+        };
+        let h = 1e-3f32;
+        for a in 0..3 {
+            let mut pp = p0.clone();
+            let mut pm = p0.clone();
+            pp[a] += h;
+            pm[a] -= h;
+            let fd = (eval(&pp, &vals) - eval(&pm, &vals)) / (2.0 * h);
+            assert!((fd - gp[a]).abs() < 2e-3 * (1.0 + fd.abs()), "axis {a}: fd {fd} vs {}", gp[a]);
+        }
+        for k in [0usize, 7, 20, 33, 59] {
+            let mut vp = vals.clone();
+            let mut vm = vals.clone();
+            vp[k] += h;
+            vm[k] -= h;
+            let fd = (eval(&p0, &vp) - eval(&p0, &vm)) / (2.0 * h);
+            assert!((fd - gf[k]).abs() < 2e-3, "feature {k}: fd {fd} vs {}", gf[k]);
+        }
+    }
+}

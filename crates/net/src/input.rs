@@ -1,0 +1,119 @@
+//! Network input: the human and object point clouds, centred and voxelised into two channels.
+
+use behave_geom::spatial::VoxelGrid;
+use burn::prelude::*;
+
+use crate::error::{NetError, Result};
+
+/// Fraction of points allowed to fall outside the `[-1, 1]³` m grid after centring; they are
+/// dropped. More than this is an error (the clouds are not one person with one object).
+pub const MAX_OUTSIDE_FRACTION: f64 = 0.05;
+
+/// A voxelised frame: channel 0 = human, channel 1 = object, over `[-1, 1]³` m around `centre`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NetInput {
+    /// Centre of the combined bounding box of both clouds, world metres; grid coordinates are
+    /// `p_world - centre` (no scaling, as BEHAVE).
+    pub centre: [f32; 3],
+    /// Occupancy, 2 channels, `resolution` grid points per axis.
+    pub voxels: VoxelGrid,
+    /// Points dropped because they fell outside the grid.
+    pub dropped: usize,
+}
+
+impl NetInput {
+    /// Centres and voxelises the clouds (world metres) at `resolution` grid points per axis.
+    ///
+    /// Errors when both clouds are empty, when a coordinate is not finite, or when more than
+    /// [`MAX_OUTSIDE_FRACTION`] of the points lie outside the grid. An empty object cloud is
+    /// allowed (the object channel stays empty).
+    pub fn new(human: &[[f32; 3]], object: &[[f32; 3]], resolution: usize) -> Result<NetInput> {
+        let total = human.len() + object.len();
+        if total == 0 {
+            return Err(NetError::Input("both point clouds are empty".into()));
+        }
+        if human.is_empty() {
+            return Err(NetError::Input("the human point cloud is empty".into()));
+        }
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in human.iter().chain(object) {
+            if !p.iter().all(|c| c.is_finite()) {
+                return Err(NetError::Input(format!("non-finite point {p:?}")));
+            }
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let centre = [(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5, (lo[2] + hi[2]) * 0.5];
+        let mut voxels = VoxelGrid::new(-1.0, 1.0, resolution, 2)?;
+        let mut dropped = 0;
+        for (channel, cloud) in [human, object].into_iter().enumerate() {
+            let inside: Vec<[f32; 3]> = cloud
+                .iter()
+                .map(|p| [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]])
+                .filter(|q| q.iter().all(|c| c.abs() <= 1.0))
+                .collect();
+            dropped += cloud.len() - inside.len();
+            voxels.insert_points(channel, &inside)?;
+        }
+        if dropped as f64 > MAX_OUTSIDE_FRACTION * total as f64 {
+            return Err(NetError::Input(format!(
+                "{dropped} of {total} points lie outside the 2 m grid around the clouds' centre"
+            )));
+        }
+        Ok(NetInput { centre, voxels, dropped })
+    }
+
+    /// Grid coordinates of world points (`p - centre`).
+    pub fn to_grid(&self, world: &[[f32; 3]]) -> Vec<[f32; 3]> {
+        let c = self.centre;
+        world.iter().map(|p| [p[0] - c[0], p[1] - c[1], p[2] - c[2]]).collect()
+    }
+
+    /// The voxels as a `[1, 2, R, R, R]` float tensor (1 = occupied).
+    pub fn tensor(&self, device: &Device) -> Tensor<5> {
+        let r = self.voxels.res;
+        let mut data = Vec::with_capacity(2 * r * r * r);
+        for ch in 0..2 {
+            if let Some(c) = self.voxels.channel(ch) {
+                data.extend(c.iter().map(|&b| if b { 1.0f32 } else { 0.0 }));
+            }
+        }
+        Tensor::from_data(TensorData::new(data, [1, 2, r, r, r]), device)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centres_and_fills_channels() {
+        let human = vec![[0.0, 0.0, 2.0], [0.0, 1.0, 2.0]];
+        let object = vec![[0.4, 0.5, 2.0]];
+        let inp = NetInput::new(&human, &object, 11).unwrap();
+        assert_eq!(inp.centre, [0.2, 0.5, 2.0]);
+        assert_eq!(inp.voxels.count(0), 2);
+        assert_eq!(inp.voxels.count(1), 1);
+        // Object point at grid coords (0.2, 0, 0) -> grid index (6, 5, 5) with step 0.2.
+        assert!(inp.voxels.get(1, [6, 5, 5]));
+        let t = inp.tensor(&Device::flex());
+        assert_eq!(t.dims(), [1, 2, 11, 11, 11]);
+        let s: f32 = t.sum().into_scalar::<f32>();
+        assert_eq!(s, 3.0);
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        assert!(NetInput::new(&[], &[], 8).is_err());
+        assert!(NetInput::new(&[], &[[0.0; 3]], 8).is_err());
+        assert!(NetInput::new(&[[f32::NAN, 0.0, 0.0]], &[], 8).is_err());
+        // Half the points 5 m away: outside the grid.
+        let human = vec![[0.0, 0.0, 0.0], [0.0, 0.0, 0.1]];
+        let object = vec![[5.0, 0.0, 0.0], [5.0, 0.0, 0.1]];
+        let e = NetInput::new(&human, &object, 8).unwrap_err();
+        assert!(e.to_string().contains("outside"), "{e}");
+    }
+}

@@ -1,0 +1,182 @@
+//! The network: IF-Net / IPNet-style encoder, multi-scale feature sampling and four decoders.
+
+use burn::nn::conv::{Conv1d, Conv1dConfig, Conv3d, Conv3dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig3d};
+use burn::prelude::*;
+use burn::tensor::activation::{relu, softmax};
+
+use crate::config::NetConfig;
+use crate::grid::trilinear;
+
+/// One encoder stage: two 3×3×3 convolutions (the second strided except in stage 0), ReLU after
+/// each, BatchNorm after the second ReLU (as IPNet/BEHAVE).
+#[derive(Module, Debug)]
+pub struct Stage {
+    conv_a: Conv3d,
+    conv_b: Conv3d,
+    norm: BatchNorm,
+}
+
+impl Stage {
+    fn new(cin: usize, cout: usize, stride: usize, device: &Device) -> Self {
+        let pad = PaddingConfig3d::Explicit(1, 1, 1);
+        Stage {
+            conv_a: Conv3dConfig::new([cin, cout], [3, 3, 3]).with_padding(pad.clone()).init(device),
+            conv_b: Conv3dConfig::new([cout, cout], [3, 3, 3])
+                .with_padding(pad)
+                .with_stride([stride; 3])
+                .init(device),
+            norm: BatchNormConfig::new(cout).init(device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<5>) -> Tensor<5> {
+        let x = relu(self.conv_a.forward(x));
+        self.norm.forward(relu(self.conv_b.forward(x)))
+    }
+}
+
+/// A 4-layer 1×1 Conv1d MLP decoder, optionally grouped (BEHAVE's `make_decoder`).
+#[derive(Module, Debug)]
+pub struct Decoder {
+    layers: Vec<Conv1d>,
+}
+
+impl Decoder {
+    fn new(cin: usize, hidden: usize, out: usize, groups: usize, device: &Device) -> Self {
+        let h = hidden * groups;
+        let layers = vec![
+            Conv1dConfig::new(cin, h, 1).init(device),
+            Conv1dConfig::new(h, h, 1).with_groups(groups).init(device),
+            Conv1dConfig::new(h, h, 1).with_groups(groups).init(device),
+            Conv1dConfig::new(h, out, 1).with_groups(groups).init(device),
+        ];
+        Decoder { layers }
+    }
+
+    fn forward(&self, mut x: Tensor<3>) -> Tensor<3> {
+        let last = self.layers.len() - 1;
+        for (i, l) in self.layers.iter().enumerate() {
+            x = l.forward(x);
+            if i < last {
+                x = relu(x);
+            }
+        }
+        x
+    }
+}
+
+/// The network's outputs for `N` query points of each of `B` samples.
+#[derive(Debug, Clone)]
+pub struct NetOutput {
+    /// Unsigned distance to the human surface, `[B, N]`, metres.
+    pub dist_human: Tensor<2>,
+    /// Unsigned distance to the object surface, `[B, N]`, metres.
+    pub dist_object: Tensor<2>,
+    /// Body-part logits, `[B, P, N]` (P = 14).
+    pub part_logits: Tensor<3>,
+    /// Correspondence on the canonical body (T-pose, mean shape), `[B, 3, N]`, metres,
+    /// the part-probability-weighted mean of the per-part predictions.
+    pub correspondence: Tensor<3>,
+    /// Object principal axes (rows) per point, `[B, 9, N]` (row-major 3×3).
+    pub orientation: Tensor<3>,
+}
+
+/// BEHAVE's human–object network (HOTNet), sized by a [`NetConfig`].
+#[derive(Module, Debug)]
+pub struct HoiNet {
+    stages: Vec<Stage>,
+    distance: Decoder,
+    parts: Decoder,
+    correspondence: Decoder,
+    orientation: Decoder,
+    displacement: f32,
+    num_parts: usize,
+}
+
+impl HoiNet {
+    /// A freshly initialised network (weights from the device's seeded RNG).
+    pub fn new(config: &NetConfig, device: &Device) -> Self {
+        let c = config.channels;
+        let stages = vec![
+            Stage::new(2, c[0], 1, device),
+            Stage::new(c[0], c[1], 2, device),
+            Stage::new(c[1], c[2], 2, device),
+            Stage::new(c[2], c[3], 2, device),
+            Stage::new(c[3], c[4], 2, device),
+        ];
+        let f = config.feature_dim();
+        let p = config.num_parts;
+        HoiNet {
+            stages,
+            distance: Decoder::new(f, config.hidden, 2, 1, device),
+            parts: Decoder::new(f, config.hidden, p, 1, device),
+            correspondence: Decoder::new(f, config.corr_hidden, 3 * p, p, device),
+            orientation: Decoder::new(f, config.hidden, 9, 1, device),
+            displacement: config.displacement,
+            num_parts: p,
+        }
+    }
+
+    /// Encodes the voxel grid `[B, 2, R, R, R]` (channel 0 human, 1 object) into its feature pyramid.
+    pub fn encode(&self, voxels: Tensor<5>) -> Vec<Tensor<5>> {
+        let mut feats = vec![voxels.clone()];
+        let mut x = voxels;
+        for s in &self.stages {
+            x = s.forward(x);
+            feats.push(x.clone());
+        }
+        feats
+    }
+
+    /// Point features `[B, F, N]` at `points` `[B, N, 3]` (grid coordinates in `[-1, 1]`):
+    /// every pyramid level sampled at the point and its 6 displaced copies, channel index `c * 7 + d`.
+    pub fn point_features(&self, feats: &[Tensor<5>], points: Tensor<3>) -> Tensor<3> {
+        let [b, n, _] = points.dims();
+        let device = points.device();
+        let d = self.displacement;
+        let offsets: [[f32; 3]; 7] =
+            [[0.0, 0.0, 0.0], [-d, 0.0, 0.0], [d, 0.0, 0.0], [0.0, -d, 0.0], [0.0, d, 0.0], [0.0, 0.0, -d], [0.0, 0.0, d]];
+        let shifted: Vec<Tensor<3>> = offsets
+            .iter()
+            .map(|o| {
+                let o = Tensor::<1>::from_data(TensorData::new(o.to_vec(), [3]), &device).reshape([1, 1, 3]);
+                points.clone().add(o)
+            })
+            .collect();
+        // [B, 7N, 3] with point-major order (displacement fastest) after the reshape below.
+        let all = Tensor::stack::<4>(shifted, 2).reshape([b, n * 7, 3]);
+        let mut per_level = Vec::with_capacity(feats.len());
+        for f in feats {
+            let [_, c, _, _, _] = f.dims();
+            let s = trilinear(f.clone(), all.clone()); // [B, C, 7N]
+            per_level.push(s.reshape([b, c, n, 7]).swap_dims(2, 3).reshape([b, c * 7, n]));
+        }
+        Tensor::cat(per_level, 1)
+    }
+
+    /// Runs the decoders on point features.
+    pub fn decode(&self, features: Tensor<3>) -> NetOutput {
+        let [b, _, n] = features.dims();
+        let df = self.distance.forward(features.clone());
+        let part_logits = self.parts.forward(features.clone());
+        let p = self.num_parts;
+        let corr_parts = self.correspondence.forward(features.clone()).reshape([b, p, 3, n]);
+        let probs = softmax(part_logits.clone(), 1).reshape([b, p, 1, n]);
+        let correspondence = corr_parts.mul(probs).sum_dim(1).reshape([b, 3, n]);
+        let orientation = self.orientation.forward(features);
+        NetOutput {
+            dist_human: df.clone().narrow(1, 0, 1).reshape([b, n]),
+            dist_object: df.narrow(1, 1, 1).reshape([b, n]),
+            part_logits,
+            correspondence,
+            orientation,
+        }
+    }
+
+    /// Full forward pass: voxels `[B, 2, R, R, R]`, query points `[B, N, 3]` in grid coordinates.
+    pub fn forward(&self, voxels: Tensor<5>, points: Tensor<3>) -> NetOutput {
+        let feats = self.encode(voxels);
+        self.decode(self.point_features(&feats, points))
+    }
+}

@@ -1,0 +1,198 @@
+//! Training: Adam over shuffled samples with augmentation, per-epoch validation, checkpoints,
+//! a CSV log and a loss-curve PNG in the run folder; resumable and deterministic for a seed.
+//!
+//! Run folder layout: `model.bpk` + `model.json` (latest weights and configuration),
+//! `train_state.json` (finished epochs and the log), `log.csv`, `loss.png`.
+//! Resuming restores the weights and the epoch counter; Adam's moment estimates restart.
+
+use std::path::Path;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::batch::make_batch;
+use crate::config::NetConfig;
+use crate::error::{NetError, Result};
+use crate::loss::{LossValues, LossWeights, loss};
+use crate::model::HoiNet;
+use crate::targets::{TrainingSample, augment};
+use crate::weights;
+
+/// Training settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// The network configuration.
+    pub net: NetConfig,
+    /// Passes over the training samples.
+    pub epochs: usize,
+    /// Adam learning rate (BEHAVE: 1e-3, no schedule).
+    pub learning_rate: f64,
+    /// Samples per step.
+    pub batch_size: usize,
+    /// Query points drawn per sample and step (BEHAVE: 20000).
+    pub points_per_sample: usize,
+    /// Seed of initialisation, shuffling, augmentation and point draws.
+    pub seed: u64,
+    /// Loss weights.
+    pub weights: LossWeights,
+    /// Maximum augmentation rotation about the vertical, radians (0 = off).
+    pub max_rotation: f32,
+    /// Fraction of observed points dropped by augmentation.
+    pub dropout: f32,
+    /// Gaussian jitter of observed points, metres.
+    pub noise: f32,
+}
+
+impl TrainConfig {
+    /// BEHAVE's optimiser settings for a network configuration, with mild augmentation.
+    pub fn new(net: NetConfig) -> Self {
+        TrainConfig {
+            net,
+            epochs: 10,
+            learning_rate: 1e-3,
+            batch_size: 1,
+            points_per_sample: 20000,
+            seed: 0,
+            weights: LossWeights::default(),
+            max_rotation: std::f32::consts::PI,
+            dropout: 0.1,
+            noise: 0.003,
+        }
+    }
+}
+
+/// One line of the training log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochLog {
+    /// Epoch number, from 1.
+    pub epoch: usize,
+    /// Mean training loss over the epoch's steps.
+    pub train_loss: f32,
+    /// Validation loss (`None` without validation samples).
+    pub val_loss: Option<f32>,
+    /// Wall time of the epoch, seconds.
+    pub seconds: f64,
+}
+
+/// What is stored in `train_state.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainState {
+    /// The settings of the run.
+    pub config: TrainConfig,
+    /// Finished epochs.
+    pub epochs_done: usize,
+    /// One entry per finished epoch.
+    pub log: Vec<EpochLog>,
+}
+
+/// Trains (or resumes) a run in `run_dir`. `on_step` is called after every step with the epoch,
+/// the step within the epoch and the step's losses (for progress bars).
+pub fn train(
+    train_set: &[TrainingSample],
+    val_set: &[TrainingSample],
+    cfg: &TrainConfig,
+    run_dir: &Path,
+    resume: bool,
+    mut on_step: impl FnMut(usize, usize, &LossValues),
+) -> Result<(HoiNet, TrainState)> {
+    if train_set.is_empty() {
+        return Err(NetError::Data("no training samples".into()));
+    }
+    let device = Device::flex().autodiff();
+    device.seed(cfg.seed);
+    let state_path = run_dir.join("train_state.json");
+    let model_path = run_dir.join("model.bpk");
+    let (mut net, mut state) = if resume && state_path.exists() {
+        let bytes = std::fs::read(&state_path)
+            .map_err(|e| NetError::Io { path: state_path.clone(), msg: e.to_string() })?;
+        let state: TrainState = serde_json::from_slice(&bytes)
+            .map_err(|e| NetError::Io { path: state_path.clone(), msg: format!("bad train state: {e}") })?;
+        if state.config.net != cfg.net {
+            return Err(NetError::Weights {
+                path: state_path,
+                msg: format!("run was trained with configuration `{}`, not `{}`", state.config.net.name, cfg.net.name),
+            });
+        }
+        let (net, _) = weights::load(&model_path, Some(&cfg.net), &device)?;
+        (net, state)
+    } else {
+        (HoiNet::new(&cfg.net, &device), TrainState { config: cfg.clone(), epochs_done: 0, log: vec![] })
+    };
+    let mut optim = AdamConfig::new().init();
+    for epoch in state.epochs_done + 1..=cfg.epochs {
+        let started = std::time::Instant::now();
+        let mut order: Vec<usize> = (0..train_set.len()).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9)));
+        let mut sum = 0.0f64;
+        let mut steps = 0usize;
+        for (step, chunk) in order.chunks(cfg.batch_size.max(1)).enumerate() {
+            let seed = cfg.seed.wrapping_add((epoch * 1_000_003 + step) as u64);
+            let augmented: Vec<TrainingSample> = chunk
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    let mut s = train_set[i].clone();
+                    augment(&mut s, cfg.max_rotation, cfg.dropout, cfg.noise, seed.wrapping_add(k as u64));
+                    s
+                })
+                .collect();
+            let refs: Vec<&TrainingSample> = augmented.iter().collect();
+            let batch = make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &device)?;
+            let out = net.forward(batch.voxels, batch.points);
+            let (total, values) = loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp);
+            let grads = GradientsParams::from_grads(total.backward(), &net);
+            net = optim.step(cfg.learning_rate, net, grads);
+            sum += values.total as f64;
+            steps += 1;
+            on_step(epoch, step, &values);
+        }
+        let val_loss = validate(&net, val_set, cfg)?;
+        state.log.push(EpochLog {
+            epoch,
+            train_loss: (sum / steps.max(1) as f64) as f32,
+            val_loss,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+        state.epochs_done = epoch;
+        checkpoint(&net, &state, run_dir)?;
+    }
+    Ok((net, state))
+}
+
+/// Mean loss over `val_set` in inference mode (BatchNorm running statistics), `None` when empty.
+pub fn validate(net: &HoiNet, val_set: &[TrainingSample], cfg: &TrainConfig) -> Result<Option<f32>> {
+    if val_set.is_empty() {
+        return Ok(None);
+    }
+    let device = Device::flex();
+    let eval_net = net.valid();
+    let mut sum = 0.0f64;
+    for (i, s) in val_set.iter().enumerate() {
+        let batch = make_batch(&[s], cfg.net.resolution, cfg.points_per_sample, cfg.seed ^ i as u64, &device)?;
+        let out = eval_net.forward(batch.voxels, batch.points);
+        sum += loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp).1.total as f64;
+    }
+    Ok(Some((sum / val_set.len() as f64) as f32))
+}
+
+fn checkpoint(net: &HoiNet, state: &TrainState, run_dir: &Path) -> Result<()> {
+    let io = |path: &Path, e: String| NetError::Io { path: path.to_path_buf(), msg: e };
+    weights::save(net, &state.config.net, &run_dir.join("model.bpk"))?;
+    let mut csv = String::from("epoch,train_loss,val_loss,seconds\n");
+    for l in &state.log {
+        let val = l.val_loss.map(|v| v.to_string()).unwrap_or_default();
+        csv.push_str(&format!("{},{},{},{:.3}\n", l.epoch, l.train_loss, val, l.seconds));
+    }
+    let p = run_dir.join("log.csv");
+    behave_jobs::atomic_write(&p, csv.as_bytes()).map_err(|e| io(&p, e.to_string()))?;
+    let curve = crate::plot::loss_curve_png(&state.log);
+    let p = run_dir.join("loss.png");
+    behave_jobs::atomic_write(&p, &curve).map_err(|e| io(&p, e.to_string()))?;
+    let json = serde_json::to_vec_pretty(state).map_err(|e| io(run_dir, e.to_string()))?;
+    let p = run_dir.join("train_state.json");
+    behave_jobs::atomic_write(&p, &json).map_err(|e| io(&p, e.to_string()))
+}
