@@ -65,14 +65,14 @@ impl<'a> PointRef<'a> {
         if k > 0 {
             for c in 0..3 {
                 let row = &self.shapedirs[c * k..(c + 1) * k];
-                x[c] += row.iter().zip(&chain.betas).map(|(s, b)| s * b).sum::<f64>();
+                x[c] += dot(row, &chain.betas);
             }
         }
         if !self.posedirs.is_empty() {
             let np = chain.pose_feature.len();
             for c in 0..3 {
                 let row = &self.posedirs[c * np..(c + 1) * np];
-                x[c] += row.iter().zip(&chain.pose_feature).map(|(s, f)| s * f).sum::<f64>();
+                x[c] += dot(row, &chain.pose_feature);
             }
         }
         x
@@ -90,6 +90,24 @@ impl<'a> PointRef<'a> {
         }
         (m, t)
     }
+}
+
+/// `Σ a_i b_i` over the common length with four independent accumulators (the sequential sum
+/// is bound by add latency; this lets the compiler vectorise).
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Rest joint `j` of the shaped body: `Σ_v w_v (v_template[v] + S[v] β)`.

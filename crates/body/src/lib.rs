@@ -5,9 +5,16 @@
 //!
 //! Overview:
 //! - [`model`]: [`Body`], [`BodyParams`], [`Posed`]; [`Body::validate`] checks the invariants.
-//! - forward pass ([`Body::forward`], [`Body::forward_batch`], [`Body::mesh`]) and exact
-//!   derivatives ([`Body::forward_jacobian`]) w.r.t. `[pose (3J), betas (K), trans (3)]`.
-//! - [`open`]: the committed open default body.
+//! - forward pass ([`Body::forward`], [`Body::forward_batch`], [`Body::mesh`]) exactly as SMPL
+//!   (reference `body_models.md` §1.7, no root recentering), and exact analytic derivatives
+//!   ([`Body::forward_jacobian`]) w.r.t. `[pose (3J), betas (K), trans (3)]`.
+//! - [`load`](mod@load): SMPL / SMPL-H / SMPL-X `.npz` and `.pkl` loaders; [`resolve`] for `open*` or a path.
+//! - [`export`]: a body as a standard SMPL `.npz`.
+//! - [`smplh`]: BEHAVE's SMPL ↔ SMPL-H pose conversion and 24-joint subset.
+//! - [`parts`]: BEHAVE's 14 body parts and labels from skinning weights; [`keypoints`](mod@keypoints): BODY_25.
+//! - [`diffused`]: the diffused (volumetric) body of LoopReg / BEHAVE, with Jacobians.
+//! - [`open`]: the committed open default body (CC0 MakeHuman assets).
+//! - [`synthetic`]: a synthetic SMPL-like body for tests and benchmarks.
 //! - [`error`]: [`BodyError`].
 
 pub mod diffused;

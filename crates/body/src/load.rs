@@ -143,8 +143,20 @@ fn gender_from_text(s: &str) -> Option<Gender> {
 }
 
 fn open(path: &Path) -> Result<Ctx> {
-    let unreadable = |msg: String| BodyError::Unreadable { path: path.to_path_buf(), msg };
+    let unreadable = |msg: String| {
+        // pyio's messages often start with the path already.
+        let shown = path.display().to_string();
+        let msg = msg.strip_prefix(&format!("{shown}: ")).map(str::to_string).unwrap_or(msg);
+        BodyError::Unreadable { path: path.to_path_buf(), msg }
+    };
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if !matches!(ext.as_str(), "npz" | "pkl" | "pickle") {
+        let msg = format!("unknown model file extension `.{ext}` (want .npz or .pkl)");
+        return Err(unreadable(msg));
+    }
+    if !path.is_file() {
+        return Err(unreadable("no such file".into()));
+    }
     let src = match ext.as_str() {
         "npz" => Source::Npz(NpzReader::open(path).map_err(|e| unreadable(e.to_string()))?),
         "pkl" | "pickle" => {

@@ -54,8 +54,8 @@ fn rest_params_are_identity_and_root_rotation_is_rigid() {
 fn surface_vertices_match_forward_within_grid_error() {
     // Tolerance = the grid interpolation error: attributes at a vertex are trilinearly
     // interpolated from nodes up to one cell (here ≈ 2.6 cm at 64³ over 1.6 m) away, whose closest
-    // surface points may lie on a neighbouring limb near joints. Measured on this body: see the
-    // asserted bounds (median well below a millimetre, nearly all vertices below 1 cm).
+    // surface points may lie on a neighbouring limb near joints. Measured on this thin-tube body:
+    // median 1.2 mm, p90 7 mm, max 2 cm (the open body, below, is far better).
     let (body, d) = setup(64);
     let p = params(&body, 3, 0.5);
     let posed = body.forward(&p).unwrap();
@@ -163,4 +163,31 @@ fn continuous_across_cell_boundaries() {
     assert!(far[0].iter().all(|x| x.is_finite()));
     assert!(d.pose_points(&[[f64::NAN, 0.0, 0.0]], &p).is_err());
     assert!(DiffusedBody::new(&body, 1, 0.1).is_err());
+}
+
+#[test]
+fn open_body_surface_vertices_match_forward() {
+    // The open body at the default 64³ grid (cells ≈ 2.9 cm): same check as above on a real body.
+    let body = behave_body::open::load(behave_body::Gender::Female).unwrap();
+    let d = DiffusedBody::with_defaults(&body).unwrap();
+    let p = params(&body, 21, 0.4);
+    let posed = body.forward(&p).unwrap();
+    let ids: Vec<usize> = (0..body.num_vertices()).step_by(5).collect();
+    let pts: Vec<[f64; 3]> = ids.iter().map(|&v| body.v_template[v]).collect();
+    let got = d.pose_points(&pts, &p).unwrap();
+    let mut err: Vec<f64> = ids
+        .iter()
+        .zip(&got)
+        .map(|(&v, b)| (Vector3::from(posed.vertices[v]) - Vector3::from(*b)).norm())
+        .collect();
+    err.sort_by(f64::total_cmp);
+    let median = err[err.len() / 2];
+    let p90 = err[err.len() * 9 / 10];
+    let p99 = err[err.len() * 99 / 100];
+    eprintln!(
+        "open body diffused vs forward: median {median:.2e} m, p90 {p90:.2e} m, p99 {p99:.2e} m"
+    );
+    assert!(median < 5e-4, "median {median}");
+    assert!(p90 < 2e-3, "p90 {p90}");
+    assert!(p99 < 1e-2, "p99 {p99}");
 }

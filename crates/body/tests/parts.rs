@@ -36,7 +36,7 @@ fn labels_follow_the_dominant_joint() {
         ("right_hip", "upper_right_leg"),
         ("left_knee", "left_leg"),
         ("right_ankle", "right_foot"),
-        ("head", "head"),
+        ("neck", "head"),
         ("spine2", "torso"),
         ("pelvis", "torso"),
     ];

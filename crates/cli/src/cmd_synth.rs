@@ -1,10 +1,106 @@
-//! (being written by its owner; see /tmp/team/RULES.md)
+//! `behave synth`: simulate a BEHAVE-format capture with exact ground truth.
 
-/// Arguments (placeholder until the owner lands the real command).
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use behave_synth::generate::{BodyChoice, SynthConfig};
+use behave_synth::sensor::SensorOptions;
+
+/// Arguments of `behave synth`.
 #[derive(clap::Args, Debug)]
-pub struct SynthArgs {}
+pub struct SynthArgs {
+    /// Output dataset root (BEHAVE layout: calibs/, objects/, sequences/, split.json).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of sequences.
+    #[arg(long, default_value_t = 2)]
+    pub sequences: usize,
+    /// Frames written per sequence.
+    #[arg(long, default_value_t = 5)]
+    pub frames: usize,
+    /// Written frame rate (1 = BEHAVE's main release; at most 30).
+    #[arg(long, default_value_t = 1.0)]
+    pub fps: f64,
+    /// Image size WxH (BEHAVE is 2048x1536).
+    #[arg(long, default_value = "640x480")]
+    pub resolution: String,
+    /// Master seed: the same seed gives identical files.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Comma-separated objects (default: all 20).
+    #[arg(long, value_delimiter = ',')]
+    pub objects: Vec<String>,
+    /// Comma-separated subjects, `Sub03` or `3` (default: all 8).
+    #[arg(long, value_delimiter = ',')]
+    pub subjects: Vec<String>,
+    /// Comma-separated actions (default: each object's own).
+    #[arg(long, value_delimiter = ',')]
+    pub actions: Vec<String>,
+    /// Turn off every sensor effect (noise, dropouts, flying pixels, mask and keypoint errors).
+    #[arg(long)]
+    pub clean: bool,
+    /// Add lens distortion to the cameras.
+    #[arg(long)]
+    pub distortion: bool,
+    /// Rewrite frames that already exist.
+    #[arg(long)]
+    pub force: bool,
+    /// Body model: `open` (default) or `capsule` (fast preview body).
+    #[arg(long, default_value = "open")]
+    pub body: String,
+}
 
-/// Not built yet.
-pub fn run_synth(_args: SynthArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+fn parse_resolution(s: &str) -> anyhow::Result<(u32, u32)> {
+    let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--resolution `{s}`: expected WxH, e.g. 640x480"))?;
+    let w: u32 = w.trim().parse().with_context(|| format!("--resolution `{s}`: bad width"))?;
+    let h: u32 = h.trim().parse().with_context(|| format!("--resolution `{s}`: bad height"))?;
+    Ok((w, h))
+}
+
+fn parse_subject(s: &str) -> anyhow::Result<u32> {
+    let t = s.trim();
+    let digits = t.strip_prefix("Sub").or_else(|| t.strip_prefix("sub")).unwrap_or(t);
+    digits.parse().with_context(|| format!("--subjects: `{s}` is not Sub01..Sub08"))
+}
+
+/// Runs `behave synth`.
+pub fn run_synth(args: SynthArgs) -> anyhow::Result<()> {
+    let (width, height) = parse_resolution(&args.resolution)?;
+    let body = match args.body.as_str() {
+        "open" => BodyChoice::Open,
+        "capsule" => BodyChoice::Capsule,
+        other => bail!("--body `{other}`: expected `open` or `capsule`"),
+    };
+    let cfg = SynthConfig {
+        sequences: args.sequences,
+        frames: args.frames,
+        fps: args.fps,
+        width,
+        height,
+        seed: args.seed,
+        objects: args.objects.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        subjects: args.subjects.iter().map(|s| parse_subject(s)).collect::<anyhow::Result<_>>()?,
+        actions: args.actions.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        sensor: if args.clean { SensorOptions::clean() } else { SensorOptions::realistic() },
+        distortion: args.distortion,
+        force: args.force,
+        body,
+        contacts: true,
+    };
+    let t0 = std::time::Instant::now();
+    let s = behave_synth::generate(&cfg, &args.out).with_context(|| format!("synth into {}", args.out.display()))?;
+    let secs = t0.elapsed().as_secs_f64();
+    println!(
+        "wrote {} sequences to {}: {} frames written, {} skipped (already there), {:.1} MB, {:.1} s",
+        s.sequences.len(),
+        args.out.display(),
+        s.frames_written,
+        s.frames_skipped,
+        s.bytes as f64 / 1e6,
+        secs
+    );
+    for name in &s.sequences {
+        println!("  {name}");
+    }
+    Ok(())
 }

@@ -74,26 +74,45 @@ pub fn backproject(
     mask: &Mask,
     color: Option<&ColorImage>,
 ) -> Result<Cloud> {
+    let [a, _] = backproject_masks(rays, cam_to_world, depth, [mask, mask], color, [true, false])?;
+    Ok(a)
+}
+
+/// Back-projects the pixels of two masks in one pass over the image (the person and the
+/// object cloud of a view); `want[i] = false` skips mask `i`. Same conventions as [`backproject`].
+pub fn backproject_masks(
+    rays: &RayTable,
+    cam_to_world: &Rigid,
+    depth: &DepthImage,
+    masks: [&Mask; 2],
+    color: Option<&ColorImage>,
+    want: [bool; 2],
+) -> Result<[Cloud; 2]> {
     let (w, h) = (rays.width, rays.height);
     let size_ok = |iw: u32, ih: u32| iw == w && ih == h;
+    let masks_ok = masks.iter().all(|m| size_ok(m.width, m.height));
     if !size_ok(depth.width, depth.height)
-        || !size_ok(mask.width, mask.height)
+        || !masks_ok
         || color.is_some_and(|c| !size_ok(c.width, c.height))
     {
         return Err(DataError::Invalid(format!(
-            "image sizes differ from the camera's {w}×{h}: depth {}×{}, mask {}×{}{}",
+            "image sizes differ from the camera's {w}×{h}: depth {}×{}, masks {}×{} / {}×{}{}",
             depth.width,
             depth.height,
-            mask.width,
-            mask.height,
+            masks[0].width,
+            masks[0].height,
+            masks[1].width,
+            masks[1].height,
             color.map_or(String::new(), |c| format!(", colour {}×{}", c.width, c.height))
         )));
     }
     let r = cam_to_world.r.cast::<f32>();
     let t = cam_to_world.t.cast::<f32>();
-    let mut cloud = Cloud::default();
-    for (i, (&d, &m)) in depth.data.iter().zip(&mask.data).enumerate() {
-        if !m || d == 0 {
+    let mut out = [Cloud::default(), Cloud::default()];
+    let (m0, m1) = (&masks[0].data, &masks[1].data);
+    for (i, &d) in depth.data.iter().enumerate() {
+        let (in0, in1) = (want[0] && m0[i], want[1] && m1[i]);
+        if d == 0 || !(in0 || in1) {
             continue;
         }
         let [tx, ty] = rays.rays[i];
@@ -102,10 +121,15 @@ pub fn backproject(
         }
         let z = d as f32 * 1e-3;
         let p = r * behave_geom::nalgebra::Vector3::new(tx * z, ty * z, z) + t;
-        cloud.points.push([p.x, p.y, p.z]);
-        cloud.colors.push(color.map_or([128; 3], |c| c.pixel(i)));
+        let col = color.map_or([128; 3], |c| c.pixel(i));
+        for (c, inside) in out.iter_mut().zip([in0, in1]) {
+            if inside {
+                c.points.push([p.x, p.y, p.z]);
+                c.colors.push(col);
+            }
+        }
     }
-    Ok(cloud)
+    Ok(out)
 }
 
 /// numpy's median of a sample (mean of the two middle values for an even count).
@@ -245,10 +269,15 @@ fn lift_view(frame: &Frame, cam: &LiftCamera) -> Result<View> {
         DataError::Invalid(msg) => DataError::image(what, msg),
         other => other,
     };
-    let person = backproject(&cam.rays, &cam.cam_to_world, &depth, &pm, Some(&color))
-        .map_err(|e| named(e, frame.depth_path(k)))?;
-    let object = backproject(&cam.rays, &cam.cam_to_world, &depth, &om, Some(&color))
-        .map_err(|e| named(e, frame.depth_path(k)))?;
+    let [person, object] = backproject_masks(
+        &cam.rays,
+        &cam.cam_to_world,
+        &depth,
+        [&pm, &om],
+        Some(&color),
+        [true, true],
+    )
+    .map_err(|e| named(e, frame.depth_path(k)))?;
     Ok(View { person, object, person_empty: pm.count() == 0, object_empty: om.count() == 0 })
 }
 

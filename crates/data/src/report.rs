@@ -1,7 +1,7 @@
 //! The dataset survey behind `behave info`: sequences, frames, cameras, objects, subjects, and
 //! what is missing or malformed. Cheap checks (file existence, `info.json`, calibration, PLY
-//! headers of lifted clouds) always run; `deep` also decodes every mask (empty masks) and
-//! parses the fits and keypoints (malformed files).
+//! headers of lifted clouds) always run; `deep` also decodes every image (empty masks,
+//! corrupt files) and parses the fits, keypoints and 30 fps npz (malformed files).
 
 use std::io::Read;
 use std::path::Path;
@@ -133,6 +133,18 @@ fn frame_report(f: &Frame, kinects: &[u32], deep: bool) -> FrameReport {
                     Err(e) => r.malformed.push(e.to_string()),
                 },
                 Some(_) => {}
+            }
+        }
+        if deep {
+            if f.depth_path(k).is_file() {
+                if let Err(e) = f.depth(k) {
+                    r.malformed.push(e.to_string());
+                }
+            }
+            if f.color_path(k).is_file() {
+                if let Err(e) = f.color(k) {
+                    r.malformed.push(e.to_string());
+                }
             }
         }
         let op = f.paths.file(&layout::openpose_file(k));

@@ -273,10 +273,12 @@ fn missing_camera_corrupt_image_and_empty_masks() {
     check_cloud_on(&a.paths.person_cloud(), &fx.person, 300);
     assert_eq!(behave_data::report::ply_vertex_count(&c.paths.person_cloud()), Some(0));
     assert!(!b.paths.person_cloud().exists());
-    // behave info: missing depth, malformed nothing (colour is not decoded), empty masks and clouds.
+    // behave info --deep: the missing depth, the corrupt colour image, empty masks and clouds.
     let rep = behave_data::report::capture_report(&cap, Some(common::SEQ), true, &no_tick);
     let s = &rep.sequences[0];
     assert_eq!(s.missing, vec!["t0003.000/k3.depth.png".to_string()]);
+    assert_eq!(s.malformed.len(), 1, "{:?}", s.malformed);
+    assert!(s.malformed[0].contains("t0003.033/k1.color.jpg"), "{:?}", s.malformed);
     assert_eq!(s.empty_masks.len(), 8, "{:?}", s.empty_masks);
     assert_eq!(s.empty_clouds.len(), 2, "{:?}", s.empty_clouds);
     // A frame with no camera left is an error.

@@ -128,11 +128,20 @@ impl<'a> Fitter<'a> {
     }
 
     fn solver(&self, max_iters: usize) -> SolverConfig {
-        SolverConfig { max_iters: max_iters.min(self.cfg.solver.max_iters).max(1), ..self.cfg.solver }
+        SolverConfig {
+            max_iters: max_iters.min(self.cfg.solver.max_iters).max(1),
+            ..self.cfg.solver
+        }
     }
 
     /// Body solve on the available data; `None` when there is nothing to fit to.
-    fn fit_body(&self, input: &FrameInput, person: &[[f64; 3]], state: &State, prev: Option<&State>) -> Result<Option<(State, Report)>> {
+    fn fit_body(
+        &self,
+        input: &FrameInput,
+        person: &[[f64; 3]],
+        state: &State,
+        prev: Option<&State>,
+    ) -> Result<Option<(State, Report)>> {
         let t = &self.cfg.terms;
         let kp = Keypoints2d::new(
             self.model.keypoints().to_vec(),
@@ -169,7 +178,15 @@ impl<'a> Fitter<'a> {
     }
 
     /// Object solve (object blocks only) from `state`; `body_occludes` uses the state's body.
-    fn fit_object(&self, input: &FrameInput, object: &[[f64; 3]], state: &State, body_occludes: bool, prev: Option<&State>, iters: usize) -> Result<Option<(State, Report)>> {
+    fn fit_object(
+        &self,
+        input: &FrameInput,
+        object: &[[f64; 3]],
+        state: &State,
+        body_occludes: bool,
+        prev: Option<&State>,
+        iters: usize,
+    ) -> Result<Option<(State, Report)>> {
         let Some(model) = &self.object else { return Ok(None) };
         if object.len() < MIN_POINTS {
             return Ok(None);
@@ -197,7 +214,12 @@ impl<'a> Fitter<'a> {
 
     /// Cold object initialisation: every principal-axis hypothesis gets a short solve; the
     /// lowest cost wins.
-    fn init_object(&self, input: &FrameInput, object: &[[f64; 3]], state: &State) -> Result<Option<(State, Report)>> {
+    fn init_object(
+        &self,
+        input: &FrameInput,
+        object: &[[f64; 3]],
+        state: &State,
+    ) -> Result<Option<(State, Report)>> {
         let Some(model) = &self.object else { return Ok(None) };
         let (Some((cb, b, vb)), Some((_, a, va))) =
             (init::principal_axes(object), init::principal_axes(&model.vertices))
@@ -220,7 +242,12 @@ impl<'a> Fitter<'a> {
 
     /// Cold body initialisation: global pose from triangulated torso keypoints (else upright at
     /// the person cloud's centroid), then IK on the triangulated keypoints.
-    fn init_body(&self, input: &FrameInput, person: &[[f64; 3]], status: &mut FrameStatus) -> Result<State> {
+    fn init_body(
+        &self,
+        input: &FrameInput,
+        person: &[[f64; 3]],
+        status: &mut FrameStatus,
+    ) -> Result<State> {
         let mut state = State::zeros(&self.model.layout());
         let kp_defs = self.model.keypoints();
         let tri = init::triangulate(&input.views, kp_defs.len(), self.cfg.init.min_keypoint_conf);
@@ -231,7 +258,8 @@ impl<'a> Fitter<'a> {
                 let c = if person.is_empty() {
                     Vector3::new(0.0, 0.0, 2.2)
                 } else {
-                    person.iter().fold(Vector3::zeros(), |a, p| a + Vector3::from(*p)) / person.len() as f64
+                    person.iter().fold(Vector3::zeros(), |a, p| a + Vector3::from(*p))
+                        / person.len() as f64
                 };
                 init::place_body(self.model, &mut state, &init::upright_rotation(), &c);
             }
@@ -328,12 +356,13 @@ impl<'a> Fitter<'a> {
         let Some(w) = warm else { return self.fit_once(input, None) };
         let fit = self.fit_once(input, Some(w))?;
         let ratio = self.cfg.init.reinit_cost_ratio;
-        let degraded = |q: Option<f64>, p: Option<f64>| {
-            matches!((q, p), (Some(q), Some(p)) if q > ratio * p.max(1e-12))
-        };
-        if degraded(fit.body_quality, w.body_quality) || degraded(fit.object_quality, w.object_quality) {
+        let degraded = |q: Option<f64>, p: Option<f64>| matches!((q, p), (Some(q), Some(p)) if q > ratio * p.max(1e-12));
+        if degraded(fit.body_quality, w.body_quality)
+            || degraded(fit.object_quality, w.object_quality)
+        {
             let mut cold = self.fit_once(input, None)?;
-            let total = |f: &FrameFit| f.body_quality.unwrap_or(0.0) + f.object_quality.unwrap_or(0.0);
+            let total =
+                |f: &FrameFit| f.body_quality.unwrap_or(0.0) + f.object_quality.unwrap_or(0.0);
             if total(&cold) < total(&fit) {
                 cold.status.flags.push("reinitialised".into());
                 return Ok(cold);

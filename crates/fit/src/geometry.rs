@@ -74,9 +74,17 @@ impl ObjectShape {
         for v in &mesh.vertices {
             (0..3).for_each(|k| c[k] += v[k] as f64 / n);
         }
-        let vertices =
-            mesh.vertices.iter().map(|v| [v[0] as f64 - c[0], v[1] as f64 - c[1], v[2] as f64 - c[2]]).collect();
-        Ok(Arc::new(ObjectShape { name: name.to_string(), centre: c, vertices, faces: mesh.faces.clone() }))
+        let vertices = mesh
+            .vertices
+            .iter()
+            .map(|v| [v[0] as f64 - c[0], v[1] as f64 - c[1], v[2] as f64 - c[2]])
+            .collect();
+        Ok(Arc::new(ObjectShape {
+            name: name.to_string(),
+            centre: c,
+            vertices,
+            faces: mesh.faces.clone(),
+        }))
     }
 
     /// From the data crate's centred template (keeps its centre).
@@ -173,7 +181,10 @@ mod tests {
 
     #[test]
     fn back_and_occluded_points_are_invisible() {
-        let cam = Camera::new(Intrinsics::pinhole(640, 480, 500.0, 500.0, 320.0, 240.0), Rigid::identity());
+        let cam = Camera::new(
+            Intrinsics::pinhole(640, 480, 500.0, 500.0, 320.0, 240.0),
+            Rigid::identity(),
+        );
         // Two points on the optical axis facing the camera, one behind the other; one facing away.
         let pts = [[0.0, 0.0, 2.0], [0.0, 0.0, 2.5], [0.3, 0.0, 2.0]];
         let nrm = [[0.0, 0.0, -1.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]];

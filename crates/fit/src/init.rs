@@ -73,8 +73,7 @@ pub fn triangulate(views: &[View], count: usize, min_conf: f64) -> Vec<Triangula
                     return None;
                 }
                 let uv = v.camera.project_world(&x)?;
-                err += ((uv[0] - d[0]).powi(2) + (uv[1] - d[1]).powi(2)).sqrt()
-                    * 2048.0
+                err += ((uv[0] - d[0]).powi(2) + (uv[1] - d[1]).powi(2)).sqrt() * 2048.0
                     / v.camera.intrinsics.width.max(1) as f64;
             }
             if err / obs.len() as f64 > 25.0 {
@@ -111,7 +110,11 @@ pub fn place_body(model: &dyn BodyModel, state: &mut State, r: &Matrix3<f64>, ro
 
 /// Global orientation and root position from triangulated torso keypoints: `Rigid::fit` of the
 /// rest-pose torso keypoints (zero pose, current betas) onto the triangulated ones. Needs ≥ 3.
-pub fn global_from_torso(model: &dyn BodyModel, state: &State, tri: &[Triangulated]) -> Option<Rigid> {
+pub fn global_from_torso(
+    model: &dyn BodyModel,
+    state: &State,
+    tri: &[Triangulated],
+) -> Option<Rigid> {
     let mut rest_state = state.clone();
     let l = model.layout();
     rest_state.body[..3 * l.joints].fill(0.0);
@@ -156,7 +159,8 @@ pub fn principal_axes(points: &[[f64; 3]]) -> Option<(Vector3<f64>, Matrix3<f64>
         eig.eigenvectors.column(idx[1]).into_owned(),
         eig.eigenvectors.column(idx[2]).into_owned(),
     ]);
-    let var = Vector3::new(eig.eigenvalues[idx[0]], eig.eigenvalues[idx[1]], eig.eigenvalues[idx[2]]);
+    let var =
+        Vector3::new(eig.eigenvalues[idx[0]], eig.eigenvalues[idx[1]], eig.eigenvalues[idx[2]]);
     Some((c, axes, var))
 }
 

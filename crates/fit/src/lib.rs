@@ -10,7 +10,10 @@
 //!   ([`model::Eval`]) with exact Jacobians;
 //! - [`terms`]: the energies (priors, point targets, ...);
 //! - [`prior`]: the pose prior learned from the simulator's training motions;
-//! - [`config`]: weights, losses and caps from TOML/JSON with documented defaults.
+//! - [`config`]: weights, losses and caps from TOML/JSON with documented defaults;
+//! - [`init`]: keypoint triangulation, torso Procrustes, object principal-axis hypotheses;
+//! - [`frame`]: fitting one frame (cold or warm start, re-initialisation, missing inputs);
+//! - [`track`]: the resumable, sharded tracker writing BEHAVE-layout outputs.
 
 pub mod config;
 pub mod error;
@@ -23,15 +26,18 @@ pub mod prior;
 pub mod robust;
 pub mod solver;
 pub mod terms;
+pub mod track;
 
-#[cfg(test)]
-mod testutil;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_frame;
+#[cfg(test)]
 mod tests_terms;
 #[cfg(test)]
-mod tests_frame;
+mod tests_track;
+#[cfg(test)]
+mod testutil;
 
 pub use config::FitConfig;
 pub use error::{FitError, Result};

@@ -15,6 +15,9 @@ pub const LIMIT_MARGIN: f64 = 0.25;
 /// Ridge added to the covariance diagonal (radians²): keeps rarely moving components finite.
 pub const COV_RIDGE: f64 = 1e-3;
 
+/// The committed learned table (`assets/pose_prior.json`), when built.
+const LEARNED: Option<&str> = None;
+
 /// A Gaussian pose prior with joint limits over `dim = 3(J−1)` pose components.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PosePrior {
@@ -52,8 +55,12 @@ impl PosePrior {
             )));
         }
         let dim = first.len() - 3;
-        if let Some(bad) = poses.iter().position(|p| p.len() != dim + 3 || p.iter().any(|x| !x.is_finite())) {
-            return Err(FitError::Invalid(format!("pose prior: sample {bad} has a wrong length or NaN")));
+        if let Some(bad) =
+            poses.iter().position(|p| p.len() != dim + 3 || p.iter().any(|x| !x.is_finite()))
+        {
+            return Err(FitError::Invalid(format!(
+                "pose prior: sample {bad} has a wrong length or NaN"
+            )));
         }
         let mut mean = vec![0.0; dim];
         for p in poses {
@@ -100,13 +107,24 @@ impl PosePrior {
         }
     }
 
+    /// The committed table learned from the simulator's training motions when it matches
+    /// `joints` (24, the open body and SMPL), else [`PosePrior::weak`].
+    pub fn for_joints(joints: usize) -> PosePrior {
+        match LEARNED.map(PosePrior::from_json) {
+            Some(Ok(p)) if p.dim() == 3 * joints.saturating_sub(1) => p,
+            _ => PosePrior::weak(joints),
+        }
+    }
+
     /// Parses and validates a prior table (JSON).
     pub fn from_json(text: &str) -> Result<PosePrior> {
         let p: PosePrior = serde_json::from_str(text)
             .map_err(|e| FitError::Invalid(format!("pose prior JSON: {e}")))?;
         let d = p.dim();
         if p.cov.len() != d * d || p.lower.len() != d || p.upper.len() != d {
-            return Err(FitError::Invalid(format!("pose prior JSON: inconsistent sizes for dim {d}")));
+            return Err(FitError::Invalid(format!(
+                "pose prior JSON: inconsistent sizes for dim {d}"
+            )));
         }
         if p.mean.iter().chain(&p.cov).chain(&p.lower).chain(&p.upper).any(|x| !x.is_finite()) {
             return Err(FitError::Invalid("pose prior JSON: non-finite value".into()));
@@ -116,7 +134,8 @@ impl PosePrior {
 
     /// Serialises the table with values rounded to 6 significant digits (small, diff-friendly).
     pub fn to_json(&self) -> String {
-        let r = |v: &[f64]| v.iter().map(|x| format!("{x:.6e}").parse::<f64>().unwrap_or(*x)).collect();
+        let r =
+            |v: &[f64]| v.iter().map(|x| format!("{x:.6e}").parse::<f64>().unwrap_or(*x)).collect();
         let p = PosePrior {
             source: self.source.clone(),
             samples: self.samples,
@@ -133,9 +152,9 @@ impl PosePrior {
     pub fn whitening(&self) -> Result<Vec<f64>> {
         let d = self.dim();
         let cov = nalgebra::DMatrix::from_row_slice(d, d, &self.cov);
-        let chol = cov
-            .cholesky()
-            .ok_or_else(|| FitError::Invalid("pose prior covariance is not positive definite".into()))?;
+        let chol = cov.cholesky().ok_or_else(|| {
+            FitError::Invalid("pose prior covariance is not positive definite".into())
+        })?;
         let inv = chol
             .l()
             .try_inverse()

@@ -92,7 +92,11 @@ mod tests {
             for &s in &[0.001, 0.05, 0.09, 0.2, 1.0, 7.0] {
                 let h = 1e-6 * s;
                 let fd = (loss.rho(s + h) - loss.rho(s - h)) / (2.0 * h);
-                assert!((fd - loss.weight(s)).abs() < 1e-6, "{loss:?} at {s}: {fd} vs {}", loss.weight(s));
+                assert!(
+                    (fd - loss.weight(s)).abs() < 1e-6,
+                    "{loss:?} at {s}: {fd} vs {}",
+                    loss.weight(s)
+                );
             }
         }
     }

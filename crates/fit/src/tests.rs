@@ -62,7 +62,8 @@ fn frozen_blocks_do_not_move() {
     let truth = truth_state(&body);
     let posed = body.forward(&truth.body).unwrap();
     let targets = posed.vertices.iter().enumerate().map(|(i, v)| (i as u32, *v)).collect();
-    let mut p = Problem::new(&body, Blocks { betas: false, body_pose: false, ..Blocks::body_only() });
+    let mut p =
+        Problem::new(&body, Blocks { betas: false, body_pose: false, ..Blocks::body_only() });
     p.add(VertexTargets::new(targets, tc(1.0)));
     let init = State::zeros(&body.layout());
     let (s, _) = solve(&mut p, init.clone(), &SolverConfig::default()).unwrap();
@@ -81,11 +82,13 @@ fn robust_loss_resists_outliers() {
     targets[0].1[0] += 1.0; // one gross outlier
     targets[9].1[2] -= 1.5;
     let run = |loss| {
-        let mut p = Problem::new(&body, Blocks { betas: false, body_pose: false, ..Blocks::body_only() });
+        let mut p =
+            Problem::new(&body, Blocks { betas: false, body_pose: false, ..Blocks::body_only() });
         p.add(VertexTargets::new(targets.clone(), TermConfig { weight: 1.0, loss }));
         let mut init = truth.clone();
         init.body[body.layout().trans_start()] += 0.05;
-        let (s, _) = solve(&mut p, init, &SolverConfig { max_iters: 50, ..Default::default() }).unwrap();
+        let (s, _) =
+            solve(&mut p, init, &SolverConfig { max_iters: 50, ..Default::default() }).unwrap();
         let t = body.layout().trans_start();
         (0..3).map(|c| (s.body[t + c] - truth.body[t + c]).powi(2)).sum::<f64>().sqrt()
     };

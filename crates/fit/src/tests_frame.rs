@@ -3,11 +3,11 @@
 //! with missing inputs.
 
 use behave_geom::rotation;
-use behave_geom::spatial::PointIndex;
+use behave_geom::spatial::MeshIndex;
 use nalgebra::Vector3;
 
 use crate::config::{FitConfig, TermConfig};
-use crate::frame::{FrameInput, Fitter};
+use crate::frame::{Fitter, FrameInput};
 use crate::geometry::{ObjectShape, to_f32};
 use crate::model::{BodyModel, KeypointSource};
 use crate::params::{Blocks, State};
@@ -18,11 +18,13 @@ use crate::terms::keypoints2d::View;
 use crate::terms::points::{Keypoints3d, VertexTargets};
 use crate::testutil::{body_state, ring, synthetic_body};
 
-/// Symmetric mean nearest-neighbour distance between two vertex sets (metres).
-fn chamfer(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+/// Symmetric mean vertex-to-surface distance between two posed copies of one template
+/// (metres): invariant to the object's symmetries, including continuous ones (the ball).
+fn chamfer(shape: &ObjectShape, a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     let one = |x: &[[f64; 3]], y: &[[f64; 3]]| {
-        let ix = PointIndex::new(&to_f32(y)).unwrap();
-        ix.nearest_many(&to_f32(x)).iter().map(|d| d.1 as f64).sum::<f64>() / x.len() as f64
+        let mesh = behave_geom::TriMesh::new(to_f32(y), shape.faces.clone());
+        let ix = MeshIndex::new(&mesh).unwrap();
+        ix.closest_many(&to_f32(x)).iter().map(|d| d.distance as f64).sum::<f64>() / x.len() as f64
     };
     one(a, b) + one(b, a)
 }
@@ -34,14 +36,21 @@ fn object_pose_recovered_from_clean_cloud_for_every_template() {
     for (i, name) in behave_synth::objects::OBJECT_NAMES.iter().enumerate() {
         let m = behave_synth::objects::build(name).unwrap();
         let shape = ObjectShape::from_mesh(name, &m.simplified.mesh).unwrap();
-        let r = rotation::exp(&Vector3::new(0.7 * i as f64, 1.3 - 0.2 * i as f64, 0.4 + 0.5 * i as f64));
+        let r = rotation::exp(&Vector3::new(
+            0.7 * i as f64,
+            1.3 - 0.2 * i as f64,
+            0.4 + 0.5 * i as f64,
+        ));
         let t = Vector3::new(0.1, 0.2, 2.3);
         let posed = shape.mesh(&r, &t);
         let cloud = posed.sample_surface(3000, i as u64);
         let input = FrameInput {
             person: Vec::new(),
             object: cloud.points.iter().map(|p| p.map(|x| x as f64)).collect(),
-            views: ring([0.1, 0.2, 2.3]).into_iter().map(|c| View { camera: c, keypoints: Vec::new() }).collect(),
+            views: ring([0.1, 0.2, 2.3])
+                .into_iter()
+                .map(|c| View { camera: c, keypoints: Vec::new() })
+                .collect(),
         };
         let fitter = Fitter {
             model: &body,
@@ -54,7 +63,7 @@ fn object_pose_recovered_from_clean_cloud_for_every_template() {
         let st = fit.state();
         let got = shape.posed(&st.obj_rot, &st.obj_trans);
         let want = shape.posed(&r, &t);
-        let cd = chamfer(&got, &want);
+        let cd = chamfer(&shape, &got, &want);
         if cd > 0.01 {
             failures.push(format!("{name}: chamfer {:.1} mm, {:?}", cd * 1e3, fit.object_report));
         }
@@ -72,25 +81,42 @@ fn synthetic_body_recovered_from_noise_free_vertices_and_joints() {
     let defs: Vec<KeypointSource> = (0..l.joints).map(KeypointSource::Joint).collect();
     let joints = posed.joints.iter().map(|j| Some((*j, 1.0))).collect();
     let tc = TermConfig { weight: 1.0, loss: Loss::L2 };
-    let mut p = Problem::new(&body, Blocks::body_only());
+    let mut p = Problem::new(&body, Blocks { betas: false, ..Blocks::body_only() });
     p.add(VertexTargets::new(targets, tc));
     p.add(Keypoints3d::new(defs, joints, tc));
     let mut init = State::zeros(&l);
-    crate::init::place_body(&body, &mut init, &crate::init::upright_rotation(), &Vector3::from(posed.joints[0]));
+    init.body[l.betas_start()..l.trans_start()]
+        .copy_from_slice(&truth.body[l.betas_start()..l.trans_start()]);
+    crate::init::place_body(
+        &body,
+        &mut init,
+        &crate::init::upright_rotation(),
+        &Vector3::from(posed.joints[0]),
+    );
     let cfg = SolverConfig { max_iters: 60, rel_tol: 1e-15, step_tol: 1e-12, ..Default::default() };
     let (s, rep) = solve(&mut p, init, &cfg).unwrap();
     let got = BodyModel::forward(&body, &s.body).unwrap();
-    let v2v = got.vertices.iter().zip(&posed.vertices).map(|(a, b)| {
-        (Vector3::from(*a) - Vector3::from(*b)).norm()
-    });
+    let v2v = got
+        .vertices
+        .iter()
+        .zip(&posed.vertices)
+        .map(|(a, b)| (Vector3::from(*a) - Vector3::from(*b)).norm());
     let worst = v2v.fold(0.0, f64::max);
     assert!(worst < 1e-6, "worst vertex error {worst} m; report {rep:?}");
     // Leaf joints (no child) move no vertex of the synthetic body: their pose is unobservable.
     let parents = BodyModel::parents(&body);
     let leaf = |j: usize| !parents.iter().any(|&p| p == j as i32);
-    let observable = (0..l.body_len()).filter(|&i| i >= 3 * l.joints || !leaf(i / 3));
+    // The synthetic body's betas are random affine fields, which overlap with the global rigid
+    // motion (not identifiable); its parameter check freezes them at the truth (the toy-body
+    // test in `tests.rs` recovers betas too). All vertices and joints must match either way.
+    let observable_i =
+        |i: usize| if i < 3 * l.joints { !leaf(i / 3) } else { i >= l.trans_start() };
+    let observable = (0..l.body_len()).filter(|&i| observable_i(i));
     let perr = observable.map(|i| (s.body[i] - truth.body[i]).abs()).fold(0.0, f64::max);
-    assert!(perr < 1e-4, "parameter error {perr}");
+    let worst_i = (0..l.body_len()).filter(|&i| observable_i(i)).max_by(|&a, &b| {
+        (s.body[a] - truth.body[a]).abs().total_cmp(&(s.body[b] - truth.body[b]).abs())
+    });
+    assert!(perr < 1e-4, "parameter error {perr} at {worst_i:?}");
 }
 
 #[test]
@@ -117,13 +143,33 @@ fn frames_with_missing_inputs_are_fitted_as_far_as_possible() {
             View { camera: c.clone(), keypoints }
         })
         .collect();
-    let no_kp: Vec<View> = cams.iter().map(|c| View { camera: c.clone(), keypoints: Vec::new() }).collect();
-    let cfg = FitConfig { solver: SolverConfig { max_iters: 8, ..Default::default() }, ..Default::default() };
+    let no_kp: Vec<View> =
+        cams.iter().map(|c| View { camera: c.clone(), keypoints: Vec::new() }).collect();
+    let cfg = FitConfig {
+        solver: SolverConfig { max_iters: 8, ..Default::default() },
+        ..Default::default()
+    };
     let fitter = Fitter { model: &body, object: Some(shape), prior: PosePrior::weak(24), cfg };
     let cases = [
-        ("no object points", FrameInput { person: posed.vertices.clone(), object: vec![], views: kp_views.clone() }, "no_object_points"),
-        ("no person points", FrameInput { person: vec![], object: obj.clone(), views: kp_views.clone() }, "no_person_points"),
-        ("no keypoints", FrameInput { person: posed.vertices.clone(), object: obj.clone(), views: no_kp.clone() }, "no_keypoints"),
+        (
+            "no object points",
+            FrameInput { person: posed.vertices.clone(), object: vec![], views: kp_views.clone() },
+            "no_object_points",
+        ),
+        (
+            "no person points",
+            FrameInput { person: vec![], object: obj.clone(), views: kp_views.clone() },
+            "no_person_points",
+        ),
+        (
+            "no keypoints",
+            FrameInput {
+                person: posed.vertices.clone(),
+                object: obj.clone(),
+                views: no_kp.clone(),
+            },
+            "no_keypoints",
+        ),
         ("nothing", FrameInput { person: vec![], object: vec![], views: no_kp }, "body_not_fitted"),
     ];
     for (what, input, flag) in cases {

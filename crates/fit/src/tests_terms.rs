@@ -26,7 +26,11 @@ fn perturbed_points(p: &[[f64; 3]], amp: f64) -> Vec<[f64; 3]> {
         .enumerate()
         .map(|(i, x)| {
             let f = i as f64;
-            [x[0] + amp * (f * 1.3).sin(), x[1] + amp * (f * 0.7).cos(), x[2] + amp * (f * 2.1).sin()]
+            [
+                x[0] + amp * (f * 1.3).sin(),
+                x[1] + amp * (f * 0.7).cos(),
+                x[2] + amp * (f * 2.1).sin(),
+            ]
         })
         .collect()
 }
@@ -52,7 +56,8 @@ fn every_energy_jacobian_matches_finite_differences() {
     let faces = body.faces.clone();
     let obj = object();
     let obj_scan = perturbed_points(&obj.posed(&s.obj_rot, &s.obj_trans), 0.005);
-    let kp: Vec<[f64; 3]> = crate::testutil::synthetic_body().keypoints.unwrap().iter().map(|_| [0.0; 3]).collect();
+    let kp: Vec<[f64; 3]> =
+        crate::testutil::synthetic_body().keypoints.unwrap().iter().map(|_| [0.0; 3]).collect();
     let views: Vec<View> = cams
         .iter()
         .map(|c| View {
@@ -67,17 +72,46 @@ fn every_energy_jacobian_matches_finite_differences() {
     let defs = BodyModel::keypoints(&body).to_vec();
     let tri: Vec<_> = (0..defs.len()).map(|i| Some(([0.1 * i as f64, 0.5, 2.3], 0.7))).collect();
     let cases: Vec<(Box<dyn Term>, State, Blocks)> = vec![
-        (prepared(ScanToBody::new(scan.clone(), faces.clone(), tc()), &body, &s), s.clone(), Blocks::body_only()),
         (
-            prepared(BodyToScan::new(scan.clone(), faces.clone(), nv, 200, cams.clone(), Some(obj.clone()), tc()).unwrap(), &body, &s),
+            prepared(ScanToBody::new(scan.clone(), faces.clone(), tc()), &body, &s),
             s.clone(),
             Blocks::body_only(),
         ),
-        (prepared(Keypoints2d::new(defs.clone(), views, 0.3, tc()), &body, &s), s.clone(), Blocks::body_only()),
-        (prepared(Keypoints3d::new(defs, tri, tc()), &body, &s), s.clone(), Blocks::body_only()),
-        (prepared(ScanToObject::new(obj_scan.clone(), obj.clone(), tc()), &body, &s), s.clone(), Blocks::object_only()),
         (
-            prepared(ObjectToScan::new(obj_scan, obj.clone(), 300, cams, true, tc()).unwrap(), &body, &s),
+            prepared(
+                BodyToScan::new(
+                    scan.clone(),
+                    faces.clone(),
+                    nv,
+                    200,
+                    cams.clone(),
+                    Some(obj.clone()),
+                    tc(),
+                )
+                .unwrap(),
+                &body,
+                &s,
+            ),
+            s.clone(),
+            Blocks::body_only(),
+        ),
+        (
+            prepared(Keypoints2d::new(defs.clone(), views, 0.3, tc()), &body, &s),
+            s.clone(),
+            Blocks::body_only(),
+        ),
+        (prepared(Keypoints3d::new(defs, tri, tc()), &body, &s), s.clone(), Blocks::body_only()),
+        (
+            prepared(ScanToObject::new(obj_scan.clone(), obj.clone(), tc()), &body, &s),
+            s.clone(),
+            Blocks::object_only(),
+        ),
+        (
+            prepared(
+                ObjectToScan::new(obj_scan, obj.clone(), 300, cams, true, tc()).unwrap(),
+                &body,
+                &s,
+            ),
             s.clone(),
             Blocks::object_only(),
         ),

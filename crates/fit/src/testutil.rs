@@ -123,7 +123,8 @@ impl BodyModel for ToyBody {
             let (fa, fb) = (self.forward(&a)?, self.forward(&b)?);
             for (k, &v) in ids.iter().enumerate() {
                 for d in 0..3 {
-                    vj[(3 * k + d, c)] = (fa.vertices[v as usize][d] - fb.vertices[v as usize][d]) / (2.0 * h);
+                    vj[(3 * k + d, c)] =
+                        (fa.vertices[v as usize][d] - fb.vertices[v as usize][d]) / (2.0 * h);
                 }
             }
             for j in 0..self.joints {
@@ -204,7 +205,8 @@ pub fn ring(target: [f64; 3]) -> Vec<behave_geom::Camera> {
 pub fn synthetic_body() -> behave_body::Body {
     let mut b = behave_body::synthetic::body(&behave_body::synthetic::SyntheticSpec::small());
     // BODY_25 → SMPL joint (face keypoints on the head, feet on the ankles/feet).
-    let map = [15, 12, 17, 19, 21, 16, 18, 20, 0, 2, 5, 8, 1, 4, 7, 15, 15, 15, 15, 10, 10, 7, 11, 11, 8];
+    let map =
+        [15, 12, 17, 19, 21, 16, 18, 20, 0, 2, 5, 8, 1, 4, 7, 15, 15, 15, 15, 10, 10, 7, 11, 11, 8];
     b.keypoints = Some(map.iter().map(|&j| KeypointSource::Joint(j)).collect());
     b
 }
@@ -218,8 +220,10 @@ pub fn body_state(body: &dyn BodyModel, seed: u64) -> State {
         x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((x >> 33) as f64 / (1u64 << 31) as f64) - 0.5
     };
-    let w = rotation::log(&(Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
-        * rotation::exp(&Vector3::new(0.0, 0.4 * rnd(), 0.0))));
+    let w = rotation::log(
+        &(Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
+            * rotation::exp(&Vector3::new(0.0, 0.4 * rnd(), 0.0))),
+    );
     s.body[..3].copy_from_slice(w.as_slice());
     for i in 3..3 * l.joints {
         s.body[i] = 0.3 * rnd();

@@ -9,7 +9,15 @@ use rand_chacha::ChaCha8Rng;
 fn main() {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut cloud = |n: usize| -> Vec<[f32; 3]> {
-        (0..n).map(|_| [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(1.0..3.0)]).collect()
+        (0..n)
+            .map(|_| {
+                [
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(1.0..3.0),
+                ]
+            })
+            .collect()
     };
     let points = cloud(30_000);
     let queries = cloud(30_000);

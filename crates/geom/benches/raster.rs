@@ -27,9 +27,30 @@ fn main() {
     let (t640, c640) = run(&cam);
     let (tdist, _) = run(&distorted);
     let (tbig, covered) = run(&big);
+    let mut reuse = raster::RenderBuffers::empty(0, 0);
+    let mut into = |c: &Camera| {
+        median_secs(30, || raster::render_into(std::hint::black_box(&[(&mesh, 1)]), c, &mut reuse))
+    };
+    let (i640, ibig) = (into(&cam), into(&big));
+    let e640 = median_secs(30, || {
+        std::hint::black_box(raster::RenderBuffers::empty(640, 480));
+    });
+    let ebig = median_secs(30, || {
+        std::hint::black_box(raster::RenderBuffers::empty(2048, 1536));
+    });
     let threads = rayon::current_num_threads();
     println!("raster: {} triangles, {threads} threads", mesh.faces.len());
     println!("  640×480 pinhole:     median {:.3} ms ({c640} pixels covered)", t640 * 1e3);
     println!("  640×480 distorted:   median {:.3} ms", tdist * 1e3);
     println!("  2048×1536 pinhole:   median {:.3} ms ({covered} pixels covered)", tbig * 1e3);
+    println!(
+        "  render_into, reused buffers: 640×480 {:.3} ms, 2048×1536 {:.3} ms",
+        i640 * 1e3,
+        ibig * 1e3
+    );
+    println!(
+        "  (of which empty buffers: 640×480 {:.3} ms, 2048×1536 {:.3} ms)",
+        e640 * 1e3,
+        ebig * 1e3
+    );
 }

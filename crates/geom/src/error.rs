@@ -16,7 +16,7 @@ pub enum GeomError {
     /// A file that parses but holds a wrong or missing value; `field` names it (e.g. `rotation`, `vertex 17`).
     #[error("{path}: field `{field}`: {msg}")]
     Field {
-        /// The file ("<memory>" for in-memory data).
+        /// The file (`<memory>` for in-memory data).
         path: PathBuf,
         /// The field or element that is wrong.
         field: String,

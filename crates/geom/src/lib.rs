@@ -10,9 +10,11 @@
 //! Modules:
 //! - [`rotation`]: Rodrigues exp/log (stable near 0 and π) with the analytic derivative, quaternions, SO(3) projection.
 //! - [`transform`]: rigid and similarity transforms, similarity Procrustes (Umeyama with reflection fix).
-//! - [`camera`]: pinhole + OpenCV 8-coefficient distortion, BEHAVE `config.json`/`calibration.json`, ray tables.
-//! - [`mesh`]: triangle meshes, normals, seeded area-weighted surface sampling.
-//! - [`ply`], [`obj`]: mesh and point-cloud file formats.
+//! - [`camera`]: pinhole + OpenCV 8-coefficient distortion (project, iterative unproject), BEHAVE
+//!   `config.json`/`calibration.json` read/write, per-pixel ray tables ([`RayTable`]).
+//! - [`mesh`]: triangle meshes ([`TriMesh`]): normals, areas, bounds, validation, seeded area-weighted
+//!   surface sampling ([`SurfaceSamples`]).
+//! - [`ply`], [`obj`]: mesh and point-cloud files (PLY read/write ASCII and binary, OBJ read).
 //! - [`spatial`]: closest point on mesh (BVH, refit), KNN, inside/outside, voxel grids.
 //! - [`raster`]: multi-threaded z-buffer rasteriser (depth, instance id, face id, barycentrics).
 //! - [`timing`]: the median-of-N timer the benchmarks share.
@@ -31,6 +33,7 @@ pub mod transform;
 pub use camera::{Camera, Intrinsics, RayTable};
 pub use error::{GeomError, Result};
 pub use mesh::{SurfaceSamples, TriMesh};
+pub use ply::PlyFormat;
 pub use transform::{Rigid, Similarity};
 
 /// Re-export of nalgebra, so downstream crates use the same version.

@@ -44,7 +44,7 @@ fn fact(n: u32) -> f64 {
 /// `C = A'(θ) / θ`, `D = B'(θ) / θ`, each evaluated without cancellation for every θ ≥ 0.
 fn coefficients(theta: f64) -> (f64, f64, f64, f64) {
     let t2 = theta * theta;
-    let sign = |n: u32| if n % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = |n: u32| if n.is_multiple_of(2) { 1.0 } else { -1.0 };
     if theta < SERIES_THETA {
         let a = series(t2, |n| sign(n) / fact(2 * n + 1));
         let b = series(t2, |n| sign(n) / fact(2 * n + 2));

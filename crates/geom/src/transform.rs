@@ -138,6 +138,11 @@ impl Similarity {
         }
     }
 
+    /// Applies the transform to every point (e.g. a reconstruction aligned onto ground truth).
+    pub fn apply_all(&self, pts: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        pts.iter().map(|p| self.apply(&Vector3::new(p[0], p[1], p[2])).into()).collect()
+    }
+
     /// The rigid part with scale 1 (the same `r` and `t`).
     pub fn rigid(&self) -> Rigid {
         Rigid { r: self.r, t: self.t }

@@ -28,3 +28,5 @@ pub use train::{TrainConfig, train};
 pub mod predict;
 
 pub use predict::{Predictions, Predictor};
+pub mod dataset;
+pub mod metrics;

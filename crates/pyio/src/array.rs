@@ -177,7 +177,7 @@ impl ArrayData {
     /// Decodes a raw numeric payload of `n` elements (object arrays are not raw bytes).
     pub(crate) fn from_raw(dtype: DType, endian: Endian, bytes: &[u8]) -> Result<ArrayData> {
         let size = dtype.itemsize();
-        if bytes.len() % size != 0 {
+        if !bytes.len().is_multiple_of(size) {
             return Err(Error::Array(format!(
                 "payload of {} bytes is not a multiple of the {}-byte item size",
                 bytes.len(),

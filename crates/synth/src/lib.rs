@@ -14,3 +14,10 @@ pub use error::{Result, SynthError};
 pub mod rig;
 pub mod capsule;
 pub mod skeleton;
+pub mod motion;
+pub mod render;
+pub mod sensor;
+pub mod keypoints;
+pub mod generate;
+
+pub use generate::{BodyChoice, Summary, SynthConfig, generate};

@@ -1,11 +1,10 @@
 //! Per-vertex BEHAVE part labels and the OpenPose BODY_25 keypoint map of the open body, both
 //! derived from the T-posed template and its merged 24-joint skinning weights.
 //!
-//! Parts (BEHAVE's 14, `smpl_parts_dense.pkl` label order, reference `behave_format.md` §4):
-//! each vertex takes the part of its dominant joint — neck and head → head; pelvis, spines and
-//! collars → torso; hip → upper leg; knee → (lower) leg; ankle and foot → foot; wrist and hand
-//! → forearm; shoulder/elbow → upper arm / forearm, except vertices within a quarter of the
-//! upper-arm length of the elbow along the arm (X in the T-pose), which form the mid arm.
+//! Parts (BEHAVE's 14, label order of [`crate::parts::PART_NAMES`]): exactly the body crate's
+//! rule, [`crate::parts::labels_from_weights`] — the part whose joints carry the largest summed
+//! skinning weight (neck, head → head; pelvis, spines, collars → torso; hip → upper leg;
+//! knee → leg; ankle, foot → foot; shoulder → upper arm; elbow → mid arm; wrist, hand → forearm).
 //!
 //! Keypoints: joints where OpenPose and SMPL agree (neck = SMPL neck, mid-hip = pelvis,
 //! shoulders, elbows, wrists, hips, knees, ankles); surface vertices found geometrically for the
@@ -17,55 +16,27 @@
 use super::error::{OpenError, Result};
 use crate::KeypointSource;
 
-/// BEHAVE's part names in label order.
-pub const PARTS: [&str; 14] = [
-    "head",
-    "left_foot",
-    "left_forearm",
-    "left_leg",
-    "left_midarm",
-    "left_upperarm",
-    "right_foot",
-    "right_forearm",
-    "right_leg",
-    "right_midarm",
-    "right_upperarm",
-    "torso",
-    "upper_left_leg",
-    "upper_right_leg",
-];
-
-/// Part label of each SMPL joint's dominant region (arms refined by [`part_labels`]).
-const JOINT_PART: [u8; 24] =
-    [11, 12, 13, 11, 3, 8, 11, 1, 6, 11, 1, 6, 0, 11, 11, 0, 5, 10, 2, 7, 2, 7, 2, 7];
-
-fn dominant(w: &[(u16, f64)]) -> usize {
-    w.iter().max_by(|a, b| a.1.total_cmp(&b.1)).map_or(0, |x| x.0 as usize)
-}
-
-/// Per-vertex part labels (indices into [`PARTS`]).
-pub fn part_labels(
-    verts: &[[f64; 3]],
-    weights: &[Vec<(u16, f64)>],
-    joints: &[[f64; 3]],
-) -> Vec<u8> {
-    verts
-        .iter()
-        .zip(weights)
-        .map(|(v, w)| {
-            let j = dominant(w);
-            // Arm joints: (shoulder, elbow, mid-arm label) per side.
-            for (sh, el, mid) in [(16, 18, 4u8), (17, 19, 9u8)] {
-                if j == sh || j == el {
-                    let band = 0.25 * (joints[el][0] - joints[sh][0]).abs();
-                    if (v[0] - joints[el][0]).abs() < band {
-                        return mid;
-                    }
-                }
-            }
-            JOINT_PART[j]
-        })
-        .collect()
+/// Per-vertex part labels (indices into [`crate::parts::PART_NAMES`]) from merged 24-joint
+/// skinning weights, by the body crate's [`crate::parts::labels_from_weights`].
+pub fn part_labels(weights: &[Vec<(u16, f64)>]) -> Result<Vec<u8>> {
+    let probe = crate::Body {
+        name: "open-parts".into(),
+        kind: crate::BodyKind::Open,
+        gender: crate::Gender::Neutral,
+        v_template: Vec::new(),
+        faces: Vec::new(),
+        num_betas: 0,
+        shapedirs: Vec::new(),
+        posedirs: Vec::new(),
+        j_regressor: Vec::new(),
+        weights: weights.to_vec(),
+        parents: super::rig::SMPL_PARENTS.to_vec(),
+        joint_names: Vec::new(),
+        part_labels: None,
+        keypoints: None,
+    };
+    crate::parts::labels_from_weights(&probe)
+        .ok_or_else(|| OpenError::Build("part labels: not an SMPL 24-joint tree".into()))
 }
 
 fn argmax(ids: impl Iterator<Item = usize>, key: impl Fn(usize) -> f64) -> Option<usize> {
@@ -155,16 +126,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn arm_parts_split_at_the_elbow_band() {
-        let mut joints = vec![[0.0; 3]; 24];
-        joints[16] = [0.2, 1.4, 0.0];
-        joints[18] = [0.48, 1.4, 0.0];
-        let verts = [[0.25, 1.4, 0.0], [0.47, 1.4, 0.0], [0.6, 1.4, 0.0], [0.0, 1.7, 0.0]];
-        let w = vec![vec![(16, 1.0)], vec![(16, 0.6), (18, 0.4)], vec![(18, 1.0)], vec![(15, 1.0)]];
-        assert_eq!(part_labels(&verts, &w, &joints), vec![5, 4, 2, 0]);
-        // Every label maps to a distinct named part on each side.
-        assert_eq!(PARTS[JOINT_PART[4] as usize], "left_leg");
-        assert_eq!(PARTS[JOINT_PART[2] as usize], "upper_right_leg");
-        assert_eq!(PARTS[JOINT_PART[21] as usize], "right_forearm");
+    fn parts_follow_the_dominant_joint_group() {
+        let w = vec![
+            vec![(16, 0.6), (18, 0.4)],
+            vec![(18, 0.7), (16, 0.3)],
+            vec![(20, 0.3), (22, 0.3), (18, 0.4)],
+            vec![(15, 1.0)],
+            vec![(4, 1.0)],
+        ];
+        let l = part_labels(&w).unwrap();
+        let names: Vec<&str> = l.iter().map(|&i| crate::parts::PART_NAMES[i as usize]).collect();
+        assert_eq!(names, ["left_upperarm", "left_midarm", "left_forearm", "head", "left_leg"]);
     }
 }

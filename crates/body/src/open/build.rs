@@ -250,8 +250,7 @@ impl Ctx<'_> {
             max_res = per_point(&jr, j).into_iter().fold(max_res, f64::max);
         }
         let tv: Vec<[f64; 3]> = a.v_template.iter().map(|p| p.map(f64::from)).collect();
-        let tj: Vec<[f64; 3]> = a.j_template.iter().map(|p| p.map(f64::from)).collect();
-        a.parts = annot::part_labels(&tv, self.weights, &tj);
+        a.parts = annot::part_labels(self.weights)?;
         a.keypoints = annot::body25(&tv, &a.parts, self.eyes)?;
         let ys = tv.iter().map(|p| p[1]);
         let height = ys.clone().fold(f64::MIN, f64::max) - ys.fold(f64::MAX, f64::min);

@@ -82,7 +82,7 @@ pub fn text(r: &BuildReport, opt: &BuildOptions) -> String {
            vertex directions quantised to int16 per component, template and joints float32;\n\
          - joints: a sparse regressor per joint over its nearest template vertices, fitted so it\n\
            reproduces the joints of the template and of every shape direction;\n\
-         - BEHAVE 14-part labels from the dominant skinning joint; OpenPose BODY_25 map (joints +\n\
+         - BEHAVE 14-part labels (parts::labels_from_weights: largest summed weight); BODY_25 map (joints +\n\
            geometric surface vertices for nose, eyes, ears, toes, heels).\n\n",
         opt.seed,
         r.num_vertices,

@@ -286,5 +286,18 @@ fn load_timing() {
             .collect();
         t.sort_by(f64::total_cmp);
         eprintln!("open::load({g:?}): median {:.2} ms", 1e3 * t[t.len() / 2]);
+        let s = std::time::Instant::now();
+        let a = load_asset(g).unwrap();
+        let t1 = s.elapsed().as_secs_f64();
+        let b = to_body(&a, g).unwrap();
+        let t2 = s.elapsed().as_secs_f64();
+        b.validate().unwrap();
+        let t3 = s.elapsed().as_secs_f64();
+        eprintln!(
+            "  decode {:.2} ms, to_body {:.2} ms, validate {:.2} ms",
+            1e3 * t1,
+            1e3 * (t2 - t1),
+            1e3 * (t3 - t2)
+        );
     }
 }

@@ -36,7 +36,7 @@ impl Wheel {
             path: self.path.clone(),
             msg: format!("entry {name}: {e}"),
         })?;
-        let mut buf = Vec::with_capacity(entry.size() as usize);
+        let mut buf = Vec::with_capacity((entry.size() as usize).min(1 << 26));
         entry.read_to_end(&mut buf).map_err(|e| OpenError::Wheel {
             path: self.path.clone(),
             msg: format!("entry {name}: {e}"),

@@ -48,7 +48,9 @@ fn mesh_index(index: &mut Option<MeshIndex>, v: &[[f64; 3]], faces: &[[u32; 3]])
         Some(ix) => ix.refit(&vf).map_err(|e| FitError::Invalid(format!("mesh refit: {e}"))),
         None => {
             let mesh = behave_geom::TriMesh::new(vf, faces.to_vec());
-            *index = Some(MeshIndex::new(&mesh).map_err(|e| FitError::Invalid(format!("mesh index: {e}")))?);
+            *index = Some(
+                MeshIndex::new(&mesh).map_err(|e| FitError::Invalid(format!("mesh index: {e}")))?,
+            );
             Ok(())
         }
     }
@@ -134,8 +136,18 @@ impl BodyToScan {
     ) -> Result<BodyToScan> {
         let index = PointIndex::new(&to_f32(&points))
             .map_err(|e| FitError::Invalid(format!("person points: {e}")))?;
-        let candidates = stride_indices(num_vertices, max_vertices).into_iter().map(|v| v as u32).collect();
-        Ok(BodyToScan { cfg, faces, scan: points, index, candidates, cameras, occluder, corr: Vec::new() })
+        let candidates =
+            stride_indices(num_vertices, max_vertices).into_iter().map(|v| v as u32).collect();
+        Ok(BodyToScan {
+            cfg,
+            faces,
+            scan: points,
+            index,
+            candidates,
+            cameras,
+            occluder,
+            corr: Vec::new(),
+        })
     }
 }
 
@@ -151,7 +163,8 @@ impl Term for BodyToScan {
     }
     fn prepare(&mut self, e: &Eval) -> Result<()> {
         let normals = vertex_normals(&e.body.vertices, &self.faces);
-        let pts: Vec<[f64; 3]> = self.candidates.iter().map(|&v| e.body.vertices[v as usize]).collect();
+        let pts: Vec<[f64; 3]> =
+            self.candidates.iter().map(|&v| e.body.vertices[v as usize]).collect();
         let nrm: Vec<[f64; 3]> = self.candidates.iter().map(|&v| normals[v as usize]).collect();
         let occ = match &self.occluder {
             Some(o) => o.posed(&e.state.obj_rot, &e.state.obj_trans),

@@ -36,7 +36,12 @@ pub struct Keypoints2d {
 
 impl Keypoints2d {
     /// The term over `views` for keypoint definitions `defs`, dropping detections below `min_conf`.
-    pub fn new(defs: Vec<KeypointSource>, views: Vec<View>, min_conf: f64, cfg: TermConfig) -> Self {
+    pub fn new(
+        defs: Vec<KeypointSource>,
+        views: Vec<View>,
+        min_conf: f64,
+        cfg: TermConfig,
+    ) -> Self {
         Keypoints2d { cfg, defs, views, min_conf }
     }
     /// Number of detections used (confidence ≥ threshold, defined keypoint).
@@ -91,7 +96,9 @@ impl Term for Keypoints2d {
                 let Some(x) = keypoint_position(e, def) else { continue };
                 // A keypoint behind the camera contributes nothing (and keeps the count stable
                 // within one iteration only approximately; it is rare at BEHAVE distances).
-                let Some((uv, j)) = projection_jacobian(&view.camera, &Vector3::from(x)) else { continue };
+                let Some((uv, j)) = projection_jacobian(&view.camera, &Vector3::from(x)) else {
+                    continue;
+                };
                 let s = det[2].sqrt() * s_c;
                 for a in 0..2 {
                     let row = out.push(s * (uv[a] - det[a]));

@@ -73,11 +73,14 @@ impl Term for ScanToObject {
         let posed = self.model.posed(&e.state.obj_rot, &e.state.obj_trans);
         let vf = to_f32(&posed);
         match &mut self.index {
-            Some(ix) => ix.refit(&vf).map_err(|e| FitError::Invalid(format!("object refit: {e}")))?,
+            Some(ix) => {
+                ix.refit(&vf).map_err(|e| FitError::Invalid(format!("object refit: {e}")))?
+            }
             None => {
                 let mesh = behave_geom::TriMesh::new(vf, self.model.faces.clone());
                 self.index = Some(
-                    MeshIndex::new(&mesh).map_err(|e| FitError::Invalid(format!("object index: {e}")))?,
+                    MeshIndex::new(&mesh)
+                        .map_err(|e| FitError::Invalid(format!("object index: {e}")))?,
                 );
             }
         }
@@ -138,7 +141,16 @@ impl ObjectToScan {
         let index = PointIndex::new(&to_f32(&points))
             .map_err(|e| FitError::Invalid(format!("object points: {e}")))?;
         let candidates = stride_indices(model.vertices.len(), max_vertices);
-        Ok(ObjectToScan { cfg, model, scan: points, index, candidates, cameras, body_occludes, corr: Vec::new() })
+        Ok(ObjectToScan {
+            cfg,
+            model,
+            scan: points,
+            index,
+            candidates,
+            cameras,
+            body_occludes,
+            corr: Vec::new(),
+        })
     }
 }
 
@@ -194,7 +206,12 @@ pub struct Penetration {
 
 impl Penetration {
     /// The term over at most `max_points` template vertices against a body with `faces`.
-    pub fn new(model: Arc<ObjectShape>, faces: Vec<[u32; 3]>, max_points: usize, cfg: TermConfig) -> Self {
+    pub fn new(
+        model: Arc<ObjectShape>,
+        faces: Vec<[u32; 3]>,
+        max_points: usize,
+        cfg: TermConfig,
+    ) -> Self {
         let samples = stride_indices(model.vertices.len(), max_points);
         Penetration { cfg, model, faces, samples, index: None, corr: Vec::new() }
     }
@@ -216,8 +233,10 @@ impl Term for Penetration {
             Some(ix) => ix.refit(&vf).map_err(|e| FitError::Invalid(format!("body refit: {e}")))?,
             None => {
                 let mesh = behave_geom::TriMesh::new(vf, self.faces.clone());
-                self.index =
-                    Some(MeshIndex::new(&mesh).map_err(|e| FitError::Invalid(format!("body index: {e}")))?);
+                self.index = Some(
+                    MeshIndex::new(&mesh)
+                        .map_err(|e| FitError::Invalid(format!("body index: {e}")))?,
+                );
             }
         }
         let Some(ix) = &self.index else { return Ok(()) };

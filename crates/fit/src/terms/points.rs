@@ -100,7 +100,11 @@ pub struct Keypoints3d {
 
 impl Keypoints3d {
     /// `targets[k] = Some((position, confidence))` for keypoint `k` of `defs`.
-    pub fn new(defs: Vec<KeypointSource>, targets: Vec<Option<([f64; 3], f64)>>, cfg: TermConfig) -> Self {
+    pub fn new(
+        defs: Vec<KeypointSource>,
+        targets: Vec<Option<([f64; 3], f64)>>,
+        cfg: TermConfig,
+    ) -> Self {
         Keypoints3d { cfg, defs, targets }
     }
 }

@@ -197,7 +197,11 @@ pub struct TemporalObject {
 
 impl TemporalObject {
     /// Smoothness to the previous frame's object pose.
-    pub fn new(rot: Matrix3<f64>, trans: nalgebra::Vector3<f64>, cfg: TermConfig) -> TemporalObject {
+    pub fn new(
+        rot: Matrix3<f64>,
+        trans: nalgebra::Vector3<f64>,
+        cfg: TermConfig,
+    ) -> TemporalObject {
         TemporalObject { cfg, rot, trans }
     }
 }

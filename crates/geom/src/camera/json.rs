@@ -179,7 +179,7 @@ pub fn parse_calibration_json(text: &str, name: &Path) -> Result<Intrinsics> {
     let size = |key: &str| -> Result<u32> {
         let field = format!("color.{key}");
         let f = number(c, key, &field, name)?;
-        if f >= 1.0 && f <= 1e6 && f.fract() == 0.0 {
+        if (1.0..=1e6).contains(&f) && f.fract() == 0.0 {
             Ok(f as u32)
         } else {
             Err(GeomError::field(name, field, format!("expected a positive integer, got {f}")))
@@ -200,18 +200,31 @@ pub fn parse_calibration_json(text: &str, name: &Path) -> Result<Intrinsics> {
     }
     let ocv = c.get("opencv").ok_or_else(|| GeomError::field(name, "color.opencv", "missing"))?;
     let len = ocv.as_array().map(|a| a.len()).unwrap_or(0);
-    if ![8, 9, 12].contains(&len) {
+    if ![8, 9, 12, 16, 18].contains(&len) {
         return Err(GeomError::field(
             name,
             "color.opencv",
             format!(
-                "expected 12 numbers [fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6] (or 8/9), got {ocv}"
+                "expected 12 numbers [fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6] (or 8/9/16/18), got {ocv}"
             ),
         ));
     }
     let vals = numbers(c, "opencv", "color.opencv", len, name)?;
+    let n = (len - 4).min(8);
     let mut dist = [0.0; 8];
-    dist[..len - 4].copy_from_slice(&vals[4..]);
+    dist[..n].copy_from_slice(&vals[4..4 + n]);
+    // OpenCV's thin-prism (s1..s4) and tilt (τx, τy) terms are not modelled: accept them only as zeros.
+    if let Some(i) = vals[12.min(len)..].iter().position(|&x| x != 0.0) {
+        return Err(GeomError::field(
+            name,
+            "color.opencv",
+            format!(
+                "entry {} (thin-prism/tilt coefficient) is {}; only zeros are supported",
+                12 + i,
+                vals[12 + i]
+            ),
+        ));
+    }
     Ok(Intrinsics { width, height, fx, fy, cx, cy, dist })
 }
 
@@ -303,6 +316,12 @@ mod tests {
             (mutate(&|w| w["color"]["width"] = json!(-3)), "color.width"),
             (mutate(&|w| w["color"]["opencv"] = json!([1, 2, 3])), "color.opencv"),
             (mutate(&|w| w["color"]["opencv"][7] = json!(null)), "color.opencv"),
+            (
+                mutate(&|w| {
+                    w["color"]["opencv"] = json!([1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.1, 0, 0])
+                }),
+                "color.opencv",
+            ),
         ];
         for (text, field) in cases {
             match parse_calibration_json(&text, p()) {

@@ -119,17 +119,27 @@ struct Tri {
 /// Faces with out-of-range vertex indices or non-finite vertices are skipped; use
 /// [`render_checked`] to get an error for them instead.
 pub fn render(scene: &[(&TriMesh, u32)], camera: &Camera) -> RenderBuffers {
+    let mut out = RenderBuffers::empty(0, 0);
+    render_into(scene, camera, &mut out);
+    out
+}
+
+/// [`render`] into existing buffers, reusing their allocations (they are resized to the camera's
+/// image and cleared first). Saves the page faults of fresh full-resolution buffers when
+/// rendering many frames.
+pub fn render_into(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderBuffers) {
     let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
-    let mut tris = Vec::new();
-    for (mesh, instance) in scene {
-        tris.extend(setup_mesh(mesh, *instance, camera));
-    }
-    let mut out = RenderBuffers::empty(w, h);
+    reset(out, w, h);
+    // Triangles in chunks (no concatenation copy), drawn in scene order then face order.
+    let chunks: Vec<Vec<Tri>> =
+        scene.iter().flat_map(|(m, id)| setup_mesh(m, *id, camera)).collect();
+    let tris: Vec<&Tri> = chunks.iter().flatten().collect();
     if w == 0 || h == 0 || tris.is_empty() {
-        return out;
+        return;
     }
     let band = band_height(h);
     let n = band * w as usize;
+    let bins = bin_by_band(&tris, band, h);
     out.depth
         .par_chunks_mut(n)
         .zip(out.instance.par_chunks_mut(n))
@@ -140,11 +150,25 @@ pub fn render(scene: &[(&TriMesh, u32)], camera: &Camera) -> RenderBuffers {
             let v_lo = (b * band) as u32;
             let v_hi = v_lo + (depth.len() / w as usize) as u32 - 1;
             let mut bufs = Band { w, v_lo, depth, inst, face, bary };
-            for t in tris.iter().filter(|t| t.v1 >= v_lo && t.v0 <= v_hi) {
-                fill(t, &mut bufs, v_hi);
+            for &ti in &bins.ids[bins.start[b]..bins.start[b + 1]] {
+                fill(tris[ti as usize], &mut bufs, v_hi);
             }
         });
-    out
+}
+
+/// Resizes `out` to `w × h` and clears it to empty (in parallel).
+fn reset(out: &mut RenderBuffers, w: u32, h: u32) {
+    let n = w as usize * h as usize;
+    out.width = w;
+    out.height = h;
+    out.depth.resize(n, f32::INFINITY);
+    out.instance.resize(n, u32::MAX);
+    out.face.resize(n, u32::MAX);
+    out.bary.resize(n, [0.0; 3]);
+    out.depth.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = f32::INFINITY);
+    out.instance.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = u32::MAX);
+    out.face.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = u32::MAX);
+    out.bary.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = [0.0; 3]);
 }
 
 /// [`render`] after validating the scene: errors on an empty image, out-of-range face indices or
@@ -173,6 +197,35 @@ pub fn render_checked(scene: &[(&TriMesh, u32)], camera: &Camera) -> Result<Rend
         }
     }
     Ok(render(scene, camera))
+}
+
+/// Triangle ids per band, in drawing order (counting sort by the bands each triangle spans).
+struct Bins {
+    /// Band `b` owns `ids[start[b]..start[b + 1]]`.
+    start: Vec<usize>,
+    ids: Vec<u32>,
+}
+
+fn bin_by_band(tris: &[&Tri], band: usize, h: u32) -> Bins {
+    let n_bands = (h as usize).div_ceil(band);
+    let mut start = vec![0usize; n_bands + 1];
+    for t in tris {
+        for b in t.v0 as usize / band..=t.v1 as usize / band {
+            start[b + 1] += 1;
+        }
+    }
+    for b in 0..n_bands {
+        start[b + 1] += start[b];
+    }
+    let mut next = start.clone();
+    let mut ids = vec![0u32; start[n_bands]];
+    for (i, t) in tris.iter().enumerate() {
+        for b in t.v0 as usize / band..=t.v1 as usize / band {
+            ids[next[b]] = i as u32;
+            next[b] += 1;
+        }
+    }
+    Bins { start, ids }
 }
 
 /// Rows per band: small enough for load balance, large enough to amortise the triangle scan.
@@ -238,7 +291,7 @@ fn fill(t: &Tri, out: &mut Band<'_>, v_hi: u32) {
 }
 
 /// Transforms a mesh to the camera frame, clips against the near plane and projects.
-fn setup_mesh(mesh: &TriMesh, instance: u32, camera: &Camera) -> Vec<Tri> {
+fn setup_mesh(mesh: &TriMesh, instance: u32, camera: &Camera) -> Vec<Vec<Tri>> {
     let rt = camera.cam_to_world.r.transpose();
     let t = camera.cam_to_world.t;
     let cam: Vec<Vector3<f64>> = mesh
@@ -264,57 +317,63 @@ fn setup_mesh(mesh: &TriMesh, instance: u32, camera: &Camera) -> Vec<Tri> {
         .collect();
     let (w, h) = (k.width, k.height);
     let nv = cam.len();
+    let face_tris = |(fi, f): (usize, &[u32; 3])| {
+        // At most two triangles per face (a near-clipped quad), without a heap allocation.
+        let mut out: [Option<Tri>; 2] = [None, None];
+        if f.iter().any(|&i| i as usize >= nv) {
+            return out.into_iter().flatten();
+        }
+        let id = [f[0] as usize, f[1] as usize, f[2] as usize];
+        let eye = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let zs = id.map(|i| cam[i].z);
+        if zs.iter().all(|&z| z > NEAR) {
+            if let (Some(a), Some(b), Some(c)) = (screen[id[0]], screen[id[1]], screen[id[2]]) {
+                let corners = [(a, zs[0], eye[0]), (b, zs[1], eye[1]), (c, zs[2], eye[2])];
+                out[0] = make_tri(corners, instance, fi as u32, w, h);
+            }
+            return out.into_iter().flatten();
+        }
+        if zs.iter().all(|&z| !(z > NEAR)) || zs.iter().any(|z| !z.is_finite()) {
+            return out.into_iter().flatten();
+        }
+        // Sutherland–Hodgman against z = NEAR, carrying barycentrics of the original face.
+        let mut poly: Vec<(Vector3<f64>, [f64; 3])> = Vec::with_capacity(4);
+        for k in 0..3 {
+            let (pa, pb) = (cam[id[k]], cam[id[(k + 1) % 3]]);
+            let (ba, bb) = (eye[k], eye[(k + 1) % 3]);
+            let (ina, inb) = (pa.z > NEAR, pb.z > NEAR);
+            if ina {
+                poly.push((pa, ba));
+            }
+            if ina != inb {
+                let s = (NEAR - pa.z) / (pb.z - pa.z);
+                let mut p = pa + (pb - pa) * s;
+                p.z = NEAR;
+                let b = [0, 1, 2].map(|j| ba[j] + s * (bb[j] - ba[j]));
+                poly.push((p, b));
+            }
+        }
+        let proj: Vec<Option<[f64; 2]>> = poly.iter().map(|(p, _)| project(p)).collect();
+        for j in 1..poly.len().saturating_sub(1) {
+            if let (Some(a), Some(b), Some(c)) = (proj[0], proj[j], proj[j + 1]) {
+                let corners = [
+                    (a, poly[0].0.z, poly[0].1),
+                    (b, poly[j].0.z, poly[j].1),
+                    (c, poly[j + 1].0.z, poly[j + 1].1),
+                ];
+                out[j - 1] = make_tri(corners, instance, fi as u32, w, h);
+            }
+        }
+        out.into_iter().flatten()
+    };
+    const CHUNK: usize = 2048;
     mesh.faces
-        .par_iter()
+        .par_chunks(CHUNK)
         .enumerate()
-        .with_min_len(512)
-        .flat_map_iter(|(fi, f)| {
-            let mut out: Vec<Tri> = Vec::new();
-            if f.iter().any(|&i| i as usize >= nv) {
-                return out;
-            }
-            let id = [f[0] as usize, f[1] as usize, f[2] as usize];
-            let eye = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-            let zs = id.map(|i| cam[i].z);
-            if zs.iter().all(|&z| z > NEAR) {
-                if let (Some(a), Some(b), Some(c)) = (screen[id[0]], screen[id[1]], screen[id[2]]) {
-                    let corners = [(a, zs[0], eye[0]), (b, zs[1], eye[1]), (c, zs[2], eye[2])];
-                    out.extend(make_tri(corners, instance, fi as u32, w, h));
-                }
-                return out;
-            }
-            if zs.iter().all(|&z| !(z > NEAR)) || zs.iter().any(|z| !z.is_finite()) {
-                return out;
-            }
-            // Sutherland–Hodgman against z = NEAR, carrying barycentrics of the original face.
-            let mut poly: Vec<(Vector3<f64>, [f64; 3])> = Vec::with_capacity(4);
-            for k in 0..3 {
-                let (pa, pb) = (cam[id[k]], cam[id[(k + 1) % 3]]);
-                let (ba, bb) = (eye[k], eye[(k + 1) % 3]);
-                let (ina, inb) = (pa.z > NEAR, pb.z > NEAR);
-                if ina {
-                    poly.push((pa, ba));
-                }
-                if ina != inb {
-                    let s = (NEAR - pa.z) / (pb.z - pa.z);
-                    let mut p = pa + (pb - pa) * s;
-                    p.z = NEAR;
-                    let b = [0, 1, 2].map(|j| ba[j] + s * (bb[j] - ba[j]));
-                    poly.push((p, b));
-                }
-            }
-            let proj: Vec<Option<[f64; 2]>> = poly.iter().map(|(p, _)| project(p)).collect();
-            for j in 1..poly.len().saturating_sub(1) {
-                if let (Some(a), Some(b), Some(c)) = (proj[0], proj[j], proj[j + 1]) {
-                    let corners = [
-                        (a, poly[0].0.z, poly[0].1),
-                        (b, poly[j].0.z, poly[j].1),
-                        (c, poly[j + 1].0.z, poly[j + 1].1),
-                    ];
-                    out.extend(make_tri(corners, instance, fi as u32, w, h));
-                }
-            }
-            out
+        .map(|(c, fs)| {
+            let mut v = Vec::with_capacity(fs.len() + 8);
+            v.extend(fs.iter().enumerate().flat_map(|(k, f)| face_tris((c * CHUNK + k, f))));
+            v
         })
         .collect()
 }

@@ -226,6 +226,10 @@ fn occlusion_instances_and_both_sides() {
     assert_eq!(rf.mask(12), alone.mask(12));
     assert_eq!(rf.depth, alone.depth);
     check_face_bary(&r, &scene, &cam, 1e-3);
+    // Reused buffers from a different, larger render give identical output.
+    let mut reused = render(&scene, &Camera::new(pinhole(130, 100, 90.0), Rigid::identity()));
+    render_into(&[(&ball, 12)], &cam, &mut reused);
+    assert_eq!(reused, alone);
 }
 
 #[test]

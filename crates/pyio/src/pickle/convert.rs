@@ -13,15 +13,26 @@ use crate::value::{CscMatrix, SparseFormat, Value};
 
 struct Converter<'a> {
     arena: &'a [Obj],
+    /// Arrays referenced exactly once, moved out of the arena (no copy); their arena slot holds
+    /// [`Obj::Moved`].
+    moved: HashMap<H, NdArray>,
     visiting: Vec<bool>,
     /// Remaining output budget (node count plus array bytes / 8).
     budget: u64,
 }
 
 /// Converts the object `root`; `input_len` sizes the budget against shared-reference bombs.
-pub(super) fn to_value(arena: &[Obj], root: H, input_len: usize) -> Result<Value> {
+pub(super) fn to_value(arena: &mut [Obj], root: H, input_len: usize) -> Result<Value> {
+    let owned = uniquely_owned_arrays(arena, root);
+    let mut moved = HashMap::new();
+    for h in owned {
+        if let Obj::Array(a) = std::mem::replace(&mut arena[h], Obj::Moved) {
+            moved.insert(h, a);
+        }
+    }
     let mut c = Converter {
         arena,
+        moved,
         visiting: vec![false; arena.len()],
         budget: 16 * input_len as u64 + (1 << 20),
     };
@@ -102,7 +113,14 @@ impl<'a> Converter<'a> {
                 self.charge((a.len() as u64).saturating_mul(a.dtype().itemsize() as u64) / 8)?;
                 Value::Array(a.clone())
             }
-            Obj::ObjArray { shape, items } => {
+            Obj::Moved => match self.moved.remove(&h) {
+                Some(a) => {
+                    self.charge((a.len() as u64).saturating_mul(a.dtype().itemsize() as u64) / 8)?;
+                    Value::Array(a)
+                }
+                None => return Err(fail("internal: a moved array was referenced twice")),
+            },
+            Obj::ObjectArray { shape, items } => {
                 let vals = self.list(items, depth)?;
                 Value::Array(NdArray { shape: shape.clone(), data: ArrayData::Object(vals) })
             }
@@ -135,6 +153,71 @@ impl<'a> Converter<'a> {
             other => Ok(Value::Object { class: other.qualname(), state: Box::new(state) }),
         }
     }
+}
+
+/// Arrays reachable from `root` through exactly one path (every object on the way referenced
+/// once): these are converted by moving instead of copying.
+fn uniquely_owned_arrays(arena: &[Obj], root: H) -> Vec<H> {
+    const NONE: usize = usize::MAX;
+    let n = arena.len();
+    let mut refs = vec![0u32; n];
+    let mut parent = vec![NONE; n];
+    refs[root] = 1;
+    for (p, obj) in arena.iter().enumerate() {
+        let mut add = |c: H| {
+            refs[c] = refs[c].saturating_add(1);
+            parent[c] = p;
+        };
+        match obj {
+            Obj::List(v) | Obj::Tuple(v) | Obj::Set(v) => v.iter().for_each(|&c| add(c)),
+            Obj::ObjectArray { items, .. } => items.iter().for_each(|&c| add(c)),
+            Obj::Dict(pairs) => pairs.iter().for_each(|&(k, v)| {
+                add(k);
+                add(v);
+            }),
+            Obj::Instance { state: Some(s), .. } => add(*s),
+            _ => {}
+        }
+    }
+    // 0 = unknown, 1 = unique, 2 = shared/unreachable, 3 = on the current walk.
+    let mut state = vec![0u8; n];
+    let mut out = Vec::new();
+    let mut path = Vec::new();
+    for h in 0..n {
+        if !matches!(arena[h], Obj::Array(_)) {
+            continue;
+        }
+        let mut cur = h;
+        let verdict = loop {
+            match state[cur] {
+                1 => break 1,
+                2 | 3 => break 2,
+                _ => {}
+            }
+            if refs[cur] != 1 {
+                break 2;
+            }
+            if cur == root {
+                break 1;
+            }
+            state[cur] = 3;
+            path.push(cur);
+            cur = parent[cur];
+            if cur == NONE {
+                break 2;
+            }
+        };
+        for p in path.drain(..) {
+            state[p] = verdict;
+        }
+        if verdict == 1 {
+            state[h] = 1;
+            out.push(h);
+        } else {
+            state[h] = 2;
+        }
+    }
+    out
 }
 
 fn leaf_units(v: &Value) -> u64 {

@@ -190,7 +190,7 @@ impl<'a> Machine<'a> {
                 }))
             }
             Global::CodecsEncode => {
-                let Some(s) = a.first().and_then(|&h| self.text_of(h)) else {
+                let Some(s) = a.first().and_then(|&h| self.str_ref(h)) else {
                     return bad(self, "expected (str, encoding)");
                 };
                 let enc = a.get(1).and_then(|&h| self.text_of(h)).unwrap_or_else(|| "utf-8".into());
@@ -202,8 +202,8 @@ impl<'a> Machine<'a> {
                             None => return bad(self, "text is not latin-1"),
                         }
                     }
-                    "utf-8" | "utf8" => s.into_bytes(),
-                    "ascii" if s.is_ascii() => s.into_bytes(),
+                    "utf-8" | "utf8" => s.as_bytes().to_vec(),
+                    "ascii" if s.is_ascii() => s.as_bytes().to_vec(),
                     _ => return bad(self, &format!("unsupported encoding `{enc}`")),
                 };
                 Ok(Obj::Leaf(Value::Bytes(bytes)))
@@ -250,7 +250,7 @@ impl<'a> Machine<'a> {
                 [] => Ok(Obj::Leaf(Value::Bytes(Vec::new()))),
                 [b] => match self.bytes_of(*b) {
                     Some(v) if !matches!(self.arena[*b], Obj::Leaf(Value::Str(_))) => {
-                        Ok(Obj::Leaf(Value::Bytes(v)))
+                        Ok(Obj::Leaf(Value::Bytes(v.into_owned())))
                     }
                     _ => bad(self, "expected bytes"),
                 },
@@ -403,7 +403,7 @@ impl<'a> Machine<'a> {
                 return Err(self
                     .err(format!("object ndarray of shape {shape:?} has {} items", items.len())));
             }
-            return Ok(Obj::ObjArray { shape, items });
+            return Ok(Obj::ObjectArray { shape, items });
         }
         let raw = self.bytes_of(s[3]).ok_or_else(|| self.err("ndarray data is not bytes"))?;
         Ok(Obj::Array(self.numeric_array(dt, shape, fortran, &raw)?))

@@ -7,9 +7,27 @@ pub(super) fn latin1_decode(b: &[u8]) -> String {
     b.iter().map(|&c| c as char).collect()
 }
 
-/// Encodes text as latin-1; `None` if a character is above U+00FF.
+/// Encodes text as latin-1; `None` if a character is above U+00FF. Works on the UTF-8 bytes
+/// directly (payloads of numpy arrays pickled by Python 3 are large latin-1 strings).
 pub(super) fn latin1_encode(s: &str) -> Option<Vec<u8>> {
-    s.chars().map(|c| u8::try_from(c as u32).ok()).collect()
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let c = b[i];
+        if c < 0x80 {
+            out.push(c);
+            i += 1;
+        } else if c == 0xc2 || c == 0xc3 {
+            // Valid UTF-8 guarantees a continuation byte follows.
+            let next = *b.get(i + 1)?;
+            out.push(((c & 0x03) << 6) | (next & 0x3f));
+            i += 2;
+        } else {
+            return None;
+        }
+    }
+    Some(out)
 }
 
 /// A little-endian two's-complement integer (LONG1/LONG4 payload).

@@ -4,6 +4,7 @@
 //! (`SETITEMS`, `APPENDS`, `BUILD`) is seen through every memo reference, as in Python. The arena
 //! graph is turned into a [`Value`] tree at `STOP` (see `convert.rs`).
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 
 use super::globals::Global;
@@ -41,11 +42,13 @@ pub(super) enum Obj {
     ArrayShell,
     Array(NdArray),
     /// An object array (elements kept as handles until the end).
-    ObjArray {
+    ObjectArray {
         shape: Vec<usize>,
         items: Vec<H>,
     },
     DType(DTypeObj),
+    /// An array moved out of the arena by the final conversion (referenced only once).
+    Moved,
     /// An instance of an allow-listed class created by `copyreg._reconstructor` or `NEWOBJ`.
     Instance {
         class: Global,
@@ -76,7 +79,7 @@ pub(super) fn run(data: &[u8]) -> Result<Value> {
         memo: HashMap::new(),
     };
     let root = m.execute()?;
-    super::convert::to_value(&m.arena, root, data.len())
+    super::convert::to_value(&mut m.arena, root, data.len())
 }
 
 impl<'a> Machine<'a> {
@@ -188,12 +191,21 @@ impl<'a> Machine<'a> {
         }
     }
 
-    /// Bytes of a bytes-like object: `bytes`, py2 `str`, or a `str` whose characters are all
-    /// below U+0100 (a payload unpickled as latin-1 text).
-    pub fn bytes_of(&self, h: H) -> Option<Vec<u8>> {
+    /// Text of a str-like object, borrowed when possible (for large `_codecs.encode` payloads).
+    pub fn str_ref(&self, h: H) -> Option<Cow<'_, str>> {
         match &self.arena[h] {
-            Obj::Leaf(Value::Bytes(b)) | Obj::Py2Str(b) => Some(b.clone()),
-            Obj::Leaf(Value::Str(s)) => text::latin1_encode(s),
+            Obj::Leaf(Value::Str(s)) => Some(Cow::Borrowed(s.as_str())),
+            Obj::Py2Str(b) => Some(Cow::Owned(text::latin1_decode(b))),
+            _ => None,
+        }
+    }
+
+    /// Bytes of a bytes-like object: `bytes`, py2 `str`, or a `str` whose characters are all
+    /// below U+0100 (a payload unpickled as latin-1 text). Borrowed when possible.
+    pub fn bytes_of(&self, h: H) -> Option<Cow<'_, [u8]>> {
+        match &self.arena[h] {
+            Obj::Leaf(Value::Bytes(b)) | Obj::Py2Str(b) => Some(Cow::Borrowed(b.as_slice())),
+            Obj::Leaf(Value::Str(s)) => text::latin1_encode(s).map(Cow::Owned),
             _ => None,
         }
     }
@@ -533,7 +545,7 @@ impl<'a> Machine<'a> {
     }
 
     fn pairs(&self, items: Vec<H>) -> Result<Vec<(H, H)>> {
-        if items.len() % 2 != 0 {
+        if !items.len().is_multiple_of(2) {
             return Err(self.err("odd number of items for a dict"));
         }
         Ok(items.chunks_exact(2).map(|c| (c[0], c[1])).collect())

@@ -24,9 +24,23 @@ impl Writer {
     }
 
     fn unicode(&mut self, s: &str) {
-        self.op(b'X');
-        self.out.extend_from_slice(&(s.len() as u32).to_le_bytes());
+        self.unicode_header(s.len());
         self.out.extend_from_slice(s.as_bytes());
+    }
+
+    /// BINUNICODE length prefix; beyond 4 GiB, BINUNICODE8 (which CPython 3 reads in any
+    /// protocol).
+    fn unicode_header(&mut self, len: usize) {
+        match u32::try_from(len) {
+            Ok(n) => {
+                self.op(b'X');
+                self.out.extend_from_slice(&n.to_le_bytes());
+            }
+            Err(_) => {
+                self.op(0x8d);
+                self.out.extend_from_slice(&(len as u64).to_le_bytes());
+            }
+        }
     }
 
     fn int(&mut self, v: i64) {
@@ -67,8 +81,18 @@ impl Writer {
     /// `bytes` as CPython 3 writes them in protocol 2: `_codecs.encode(latin1_text, 'latin1')`.
     fn bytes(&mut self, b: &[u8]) {
         self.global("_codecs", "encode");
-        let text: String = b.iter().map(|&c| c as char).collect();
-        self.unicode(&text);
+        // BINUNICODE of the latin-1 decoding of `b`, UTF-8 encoded directly.
+        let len = b.len() + b.iter().filter(|&&c| c >= 0x80).count();
+        self.unicode_header(len);
+        self.out.reserve(len);
+        for &c in b {
+            if c < 0x80 {
+                self.out.push(c);
+            } else {
+                self.out.push(0xc0 | (c >> 6));
+                self.out.push(0x80 | (c & 0x3f));
+            }
+        }
         self.unicode("latin1");
         self.op(0x86); // TUPLE2
         self.op(b'R');

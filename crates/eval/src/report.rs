@@ -1,0 +1,45 @@
+//! Markdown rendering of an evaluation [`Report`].
+
+use crate::evaluate::{Report, Summary};
+
+fn row(name: &str, s: &Summary) -> String {
+    format!(
+        "| {name} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
+        s.frames,
+        s.smpl_v2v_cm.aligned.mean,
+        s.obj_v2v_cm.aligned.mean,
+        s.smpl_v2v_cm.unaligned.mean,
+        s.obj_v2v_cm.unaligned.mean,
+        s.smpl_chamfer_cm.aligned.mean,
+        s.obj_chamfer_cm.aligned.mean,
+    )
+}
+
+impl Report {
+    /// A markdown table: overall, per object and per sequence means (cm), then frame counts.
+    pub fn markdown(&self) -> String {
+        let mut s = format!("Protocol `{}`; errors in cm (means).\n\n", self.protocol);
+        s.push_str("| set | frames | SMPL v2v (aligned) | obj v2v (aligned) | SMPL v2v (world) | obj v2v (world) | SMPL Chamfer | obj Chamfer |\n");
+        s.push_str("|---|---|---|---|---|---|---|---|\n");
+        s.push_str(&row("**overall**", &self.overall));
+        for (k, v) in &self.per_object {
+            s.push_str(&row(&format!("object {k}"), v));
+        }
+        for (k, v) in &self.per_sequence {
+            s.push_str(&row(k, v));
+        }
+        s.push_str(&format!(
+            "\nFrames: {} evaluated, {} missing, {} failed, {} filtered by the protocol.\n",
+            self.frames_evaluated, self.frames_missing, self.frames_failed, self.frames_filtered
+        ));
+        let overall = &self.overall;
+        s.push_str(&format!(
+            "Overall medians: SMPL v2v {:.2} cm, object v2v {:.2} cm (aligned).\n",
+            overall.smpl_v2v_cm.aligned.median, overall.obj_v2v_cm.aligned.median
+        ));
+        for r in self.per_frame.iter().filter(|r| r.status == "failed") {
+            s.push_str(&format!("- failed {}/{}: {}\n", r.sequence, r.frame, r.reason.as_deref().unwrap_or("")));
+        }
+        s
+    }
+}

@@ -1,0 +1,155 @@
+//! Tracker tests on a small capture written to disk with the data crate's writers: outputs in
+//! BEHAVE's layout, a killed run resumes to byte-identical outputs, bad frames are marked.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use behave_body::Gender;
+use behave_data::write::{
+    write_camera_config, write_info, write_intrinsics, write_mesh, write_openpose, write_template,
+};
+use behave_data::{Capture, OpenPose, SeqInfo};
+use behave_geom::TriMesh;
+use nalgebra::Vector3;
+
+use crate::config::FitConfig;
+use crate::geometry::{ObjectShape, to_f32};
+use crate::model::{BodyModel, Eval};
+use crate::prior::PosePrior;
+use crate::solver::SolverConfig;
+use crate::terms::points::keypoint_position;
+use crate::testutil::{body_state, ring, synthetic_body};
+use crate::track::{TrackOptions, read_info, track};
+
+const SEQ: &str = "Date03_Sub03_boxsmall";
+
+fn write_capture(root: &Path, body: &behave_body::Body) {
+    let cams = ring([0.0, 0.3, 2.4]);
+    for (k, c) in cams.iter().enumerate() {
+        write_camera_config(root, "Date03", k as u32, &c.cam_to_world).unwrap();
+        write_intrinsics(root, k as u32, &c.intrinsics).unwrap();
+    }
+    let m = behave_synth::objects::build("boxsmall").unwrap();
+    write_template(root, "boxsmall", &m.simplified.mesh).unwrap();
+    let seq_dir = root.join("sequences").join(SEQ);
+    write_info(&seq_dir, &SeqInfo::standard("Date03", "boxsmall", Gender::Male, vec![0, 1, 2, 3]))
+        .unwrap();
+    let shape = ObjectShape::from_mesh("boxsmall", &m.simplified.mesh).unwrap();
+    for f in 0..4 {
+        let mut s = body_state(body, 21);
+        s.body[BodyModel::layout(body).trans_start()] += 0.02 * f as f64;
+        s.obj_trans += Vector3::new(0.0, 0.01 * f as f64, 0.0);
+        let dir = seq_dir.join(format!("t{:08.3}", 3.0 + f as f64));
+        let posed = BodyModel::forward(body, &s.body).unwrap();
+        let person = TriMesh::point_cloud(to_f32(&posed.vertices), None);
+        // Frame 2 has no object points and no keypoints for camera 3; frame 3 no person points.
+        let obj = if f == 2 {
+            vec![]
+        } else {
+            shape.mesh(&s.obj_rot, &s.obj_trans).sample_surface(800, f).points
+        };
+        let person = if f == 3 { TriMesh::point_cloud(vec![], None) } else { person };
+        write_mesh(&dir.join("person").join("person.ply"), &person).unwrap();
+        write_mesh(&dir.join("boxsmall").join("boxsmall.ply"), &TriMesh::point_cloud(obj, None))
+            .unwrap();
+        let e = Eval::new(body, &s, true, None).unwrap();
+        for (k, c) in cams.iter().enumerate() {
+            if f == 2 && k == 3 {
+                continue;
+            }
+            let mut op = OpenPose::empty();
+            for (i, d) in BodyModel::keypoints(body).iter().enumerate() {
+                let x = keypoint_position(&e, d).unwrap();
+                if let Some(uv) = c.project_world(&Vector3::from(x)) {
+                    op.body[i] = [uv[0] as f32, uv[1] as f32, 0.9];
+                }
+            }
+            write_openpose(&dir.join(format!("k{k}.color.json")), &op).unwrap();
+        }
+    }
+}
+
+fn all_files(dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            all_files(&p, out);
+        } else {
+            out.insert(p.display().to_string(), std::fs::read(&p).unwrap());
+        }
+    }
+}
+
+#[test]
+fn killed_run_resumes_to_identical_outputs_and_bad_frames_are_marked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("data");
+    let body = synthetic_body();
+    write_capture(&root, &body);
+    let capture = Capture::open(&root).unwrap();
+    let out = tmp.path().join("out");
+    let cfg = FitConfig {
+        solver: SolverConfig { max_iters: 6, ..Default::default() },
+        ..Default::default()
+    };
+    let opts = TrackOptions {
+        method: "fit-input".into(),
+        out: out.clone(),
+        force: false,
+        cfg,
+        sequences: None,
+        shard: behave_jobs::Shard::default(),
+    };
+    let prior = PosePrior::weak(24);
+    let bodies = crate::track::Bodies::Fixed(body.clone());
+    let r = track(&capture, &bodies, &prior, &opts).unwrap();
+    let s = r[0].as_ref().unwrap();
+    assert_eq!((s.frames, s.fitted, s.resumed), (4, 4, 0), "{s:?}");
+    let f0 = out.join(SEQ).join("t0003.000");
+    for p in [
+        "person/fit-input/person_fit.pkl",
+        "person/fit-input/person_fit.ply",
+        "boxsmall/fit-input/boxsmall_fit.pkl",
+        "boxsmall/fit-input/boxsmall_fit.ply",
+    ] {
+        assert!(f0.join(p).is_file(), "missing {p}");
+    }
+    assert!(
+        out.join(SEQ).join("smpl_fit_all.npz").is_file()
+            && out.join(SEQ).join("object_fit_all.npz").is_file()
+    );
+    let info =
+        |f: &str| read_info(&out.join(SEQ).join(f).join("person/fit-input/fit_info.json")).unwrap();
+    assert_eq!(info("t0003.000").status, "ok");
+    let i2 = info("t0005.000");
+    assert_eq!(i2.status, "partial");
+    assert!(
+        i2.fit.status.flags.contains(&"no_object_points".to_string()),
+        "{:?}",
+        i2.fit.status.flags
+    );
+    assert!(!i2.input_errors.is_empty(), "missing k3 keypoints must be reported");
+    assert!(info("t0006.000").fit.status.flags.contains(&"no_person_points".to_string()));
+    // The pkl holds BEHAVE's 156-D pose.
+    let pkl = behave_pyio::pickle::load_file(f0.join("person/fit-input/person_fit.pkl")).unwrap();
+    let pose = pkl.get("pose").unwrap().to_ndarray().unwrap();
+    assert_eq!(pose.shape, vec![156]);
+
+    let mut before = BTreeMap::new();
+    all_files(&out, &mut before);
+    // "Kill" the run after two frames: remove the last frames' outputs and the npz files.
+    for f in ["t0005.000", "t0006.000"] {
+        std::fs::remove_dir_all(out.join(SEQ).join(f)).unwrap();
+    }
+    std::fs::remove_file(out.join(SEQ).join("smpl_fit_all.npz")).unwrap();
+    std::fs::remove_file(out.join(SEQ).join("object_fit_all.npz")).unwrap();
+    let r = track(&capture, &bodies, &prior, &opts).unwrap();
+    let s = r[0].as_ref().unwrap();
+    assert_eq!((s.fitted, s.resumed), (2, 2), "{s:?}");
+    let mut after = BTreeMap::new();
+    all_files(&out, &mut after);
+    assert_eq!(before.keys().collect::<Vec<_>>(), after.keys().collect::<Vec<_>>());
+    for (k, v) in &before {
+        assert!(after[k] == *v, "{k} differs after resuming");
+    }
+}

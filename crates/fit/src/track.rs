@@ -1,0 +1,409 @@
+//! The tracker: fits every frame of the selected sequences and writes BEHAVE-layout outputs.
+//!
+//! Per frame, under `OUT/<seq>/<frame>/`:
+//! - `person/<method>/person_fit.pkl` (`pose` 156 in SMPL-H layout, `betas`, `trans`) + `.ply`;
+//! - `<cat>/<method>/<cat>_fit.pkl` (`angle`, `trans` of the centred simplified template) + `.ply`
+//!   (`<cat>` is BEHAVE's folder name: `chair`, `sports ball` or the object);
+//! - `person/<method>/fit_info.json`: status (`ok` / `partial` / `failed`), flags, counts,
+//!   per-term energies and the exact f64 state (the warm start of the next frame). It is written
+//!   last, so it marks a finished frame.
+//!
+//! Per sequence: `OUT/<seq>/smpl_fit_all.npz` and `object_fit_all.npz` over the fitted frames.
+//!
+//! Sequences run in parallel (rayon); frames within a sequence run in order because each warm-
+//! starts from the previous one. A rerun skips frames whose `fit_info.json` exists (unless
+//! `force`) and warm-starts from the last one written, so a killed run resumes and reproduces
+//! its outputs byte for byte (the solver is deterministic). All writes are atomic.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use behave_body::Body;
+use behave_data::lift::{LiftCamera, LiftOptions};
+use behave_data::{Capture, Frame, Sequence, layout};
+use behave_geom::ply::{self, PlyFormat};
+use behave_pyio::NdArray;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::FitConfig;
+use crate::error::{FitError, Result};
+use crate::frame::{Fitter, FrameFit, FrameInput};
+use crate::geometry::ObjectShape;
+use crate::model::to_params;
+use crate::prior::PosePrior;
+use crate::terms::keypoints2d::View;
+
+/// What to track and where to write it.
+#[derive(Debug, Clone)]
+pub struct TrackOptions {
+    /// Method name, the output folder under `person/` and `<cat>/` (e.g. `fit-input`).
+    pub method: String,
+    /// Output root.
+    pub out: PathBuf,
+    /// Refit frames that already have outputs.
+    pub force: bool,
+    /// Fitting configuration.
+    pub cfg: FitConfig,
+    /// Sequences to track (None: all of the capture).
+    pub sequences: Option<Vec<String>>,
+    /// This process's shard of the sequence list.
+    pub shard: behave_jobs::Shard,
+}
+
+/// Which body model fits a sequence.
+#[derive(Debug, Clone)]
+pub enum Bodies {
+    /// One model for every sequence.
+    Fixed(Body),
+    /// The open body of the sequence's gender (`info.json`), as BEHAVE uses gendered models.
+    ByGender {
+        /// For male subjects.
+        male: Body,
+        /// For female subjects.
+        female: Body,
+    },
+}
+
+impl Bodies {
+    /// Resolves a `--model` value: `open` = [`Bodies::ByGender`] with the open bodies, anything
+    /// else (`open-male`, `open-female`, `open-neutral`, a model file) = [`Bodies::Fixed`].
+    pub fn resolve(spec: &str) -> Result<Bodies> {
+        let load = |s: &str| {
+            behave_body::resolve(s).map_err(|e| FitError::Invalid(format!("body model `{s}`: {e}")))
+        };
+        if spec == "open" {
+            Ok(Bodies::ByGender { male: load("open-male")?, female: load("open-female")? })
+        } else {
+            Ok(Bodies::Fixed(load(spec)?))
+        }
+    }
+    /// The model for a sequence of `gender` (neutral sequences use the male body).
+    pub fn for_gender(&self, gender: behave_body::Gender) -> &Body {
+        match self {
+            Bodies::Fixed(b) => b,
+            Bodies::ByGender { male, female } => match gender {
+                behave_body::Gender::Female => female,
+                _ => male,
+            },
+        }
+    }
+    /// Joint count (for the pose prior).
+    pub fn num_joints(&self) -> usize {
+        self.for_gender(behave_body::Gender::Male).num_joints()
+    }
+}
+
+/// Per-sequence outcome.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SeqSummary {
+    /// Sequence name.
+    pub name: String,
+    /// Frames in the sequence.
+    pub frames: usize,
+    /// Frames fitted in this run.
+    pub fitted: usize,
+    /// Frames skipped because their outputs existed.
+    pub resumed: usize,
+    /// Frames fitted with missing inputs (`partial`).
+    pub partial: usize,
+    /// Frames that failed, with the reason.
+    pub failed: Vec<(String, String)>,
+    /// Wall time spent fitting in this run (seconds).
+    pub seconds: f64,
+}
+
+/// The per-frame record written to `fit_info.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitInfo {
+    /// `ok`, `partial` or `failed`.
+    pub status: String,
+    /// Method name.
+    pub method: String,
+    /// Problems reading the inputs (missing files, corrupt images), by file.
+    pub input_errors: Vec<String>,
+    /// The fit (state, flags, energies).
+    pub fit: FrameFit,
+}
+
+/// Paths of one frame's outputs.
+#[derive(Debug, Clone)]
+pub struct OutputPaths {
+    /// `person/<method>/person_fit.pkl`.
+    pub person_pkl: PathBuf,
+    /// `person/<method>/person_fit.ply`.
+    pub person_ply: PathBuf,
+    /// `<cat>/<method>/<cat>_fit.pkl`.
+    pub object_pkl: PathBuf,
+    /// `<cat>/<method>/<cat>_fit.ply`.
+    pub object_ply: PathBuf,
+    /// `person/<method>/fit_info.json`.
+    pub info: PathBuf,
+}
+
+impl OutputPaths {
+    /// The outputs of `frame` of `seq` with object category `cat`.
+    pub fn new(out: &Path, seq: &str, frame: &str, cat: &str, method: &str) -> OutputPaths {
+        let dir = out.join(seq).join(frame);
+        let folder = layout::object_folder(cat);
+        let p = dir.join("person").join(method);
+        let o = dir.join(&folder).join(method);
+        OutputPaths {
+            person_pkl: p.join("person_fit.pkl"),
+            person_ply: p.join("person_fit.ply"),
+            object_pkl: o.join(format!("{folder}_fit.pkl")),
+            object_ply: o.join(format!("{folder}_fit.ply")),
+            info: p.join("fit_info.json"),
+        }
+    }
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    behave_jobs::atomic_write(path, bytes).map_err(|e| FitError::file(path, e))
+}
+
+fn f32_array(path: &Path, shape: &[usize], v: &[f64]) -> Result<NdArray> {
+    NdArray::from_f32(shape, v.iter().map(|&x| x as f32).collect::<Vec<f32>>())
+        .map_err(|e| FitError::file(path, e))
+}
+
+/// The 156-D SMPL-H pose of a fit: 24-joint (SMPL-tree) poses are mapped as BEHAVE maps SMPL
+/// (`smpl_to_smplh_pose`), 52-joint poses are kept.
+pub fn smplh_pose(pose: &[f64]) -> Result<Vec<f64>> {
+    match pose.len() {
+        72 => Ok(behave_body::smplh::smpl_to_smplh_pose(pose)),
+        156 => Ok(pose.to_vec()),
+        n => Err(FitError::Invalid(format!("cannot store a {n}-D pose in BEHAVE's 156-D layout"))),
+    }
+}
+
+/// Writes the person and object fits of one frame (pkl + ply each) and then `fit_info.json`.
+pub fn write_frame(
+    paths: &OutputPaths,
+    body: &Body,
+    object: Option<&ObjectShape>,
+    info: &FitInfo,
+) -> Result<()> {
+    let fit = &info.fit;
+    let params = to_params(body, &fit.body)?;
+    let pose = smplh_pose(&params.pose)?;
+    let p = &paths.person_pkl;
+    let arrays = [
+        ("pose", f32_array(p, &[pose.len()], &pose)?),
+        ("betas", f32_array(p, &[params.betas.len()], &params.betas)?),
+        ("trans", f32_array(p, &[3], &params.trans)?),
+    ];
+    let refs: Vec<(&str, &NdArray)> = arrays.iter().map(|(k, v)| (*k, v)).collect();
+    write(p, &behave_pyio::pickle::dump_arrays(&refs).map_err(|e| FitError::file(p, e))?)?;
+    let posed =
+        body.forward(&params).map_err(|e| FitError::Invalid(format!("body forward: {e}")))?;
+    write(&paths.person_ply, &ply::to_bytes(&body.mesh(&posed), PlyFormat::BinaryLittleEndian))?;
+    if let Some(obj) = object {
+        let o = &paths.object_pkl;
+        let arrays = [
+            ("angle", f32_array(o, &[3], &fit.obj_angle)?),
+            ("trans", f32_array(o, &[3], &fit.obj_trans)?),
+        ];
+        let refs: Vec<(&str, &NdArray)> = arrays.iter().map(|(k, v)| (*k, v)).collect();
+        write(o, &behave_pyio::pickle::dump_arrays(&refs).map_err(|e| FitError::file(o, e))?)?;
+        let st = fit.state();
+        write(
+            &paths.object_ply,
+            &ply::to_bytes(&obj.mesh(&st.obj_rot, &st.obj_trans), PlyFormat::BinaryLittleEndian),
+        )?;
+    }
+    let json = serde_json::to_string_pretty(info).map_err(|e| FitError::file(&paths.info, e))?;
+    write(&paths.info, json.as_bytes())
+}
+
+/// Reads a frame's `fit_info.json` (None when absent or unreadable: the frame is refitted).
+pub fn read_info(path: &Path) -> Option<FitInfo> {
+    let text = std::fs::read_to_string(path).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+fn cloud(path: &Path) -> Result<Vec<[f64; 3]>> {
+    let m = ply::read(path).map_err(|e| FitError::file(path, e))?;
+    Ok(m.vertices
+        .iter()
+        .filter(|p| p.iter().all(|x| x.is_finite()))
+        .map(|p| p.map(|x| x as f64))
+        .collect())
+}
+
+/// Inputs of one frame: the fused clouds (`person/person.ply`, `<cat>/<cat>.ply`, else lifted
+/// from the RGB-D images), and the OpenPose detections of every camera. Problems are collected
+/// in the returned list, never fatal.
+pub fn load_input(
+    frame: &Frame,
+    views: &[View],
+    lift_cams: &[LiftCamera],
+    object_box: [f32; 3],
+) -> (FrameInput, Vec<String>) {
+    let mut errors = Vec::new();
+    let mut input = FrameInput::default();
+    let folder = frame.object_folder();
+    let (pp, op) = (frame.paths.person_cloud(), frame.paths.object_cloud(&folder));
+    if pp.is_file() && op.is_file() {
+        match cloud(&pp) {
+            Ok(c) => input.person = c,
+            Err(e) => errors.push(e.to_string()),
+        }
+        match cloud(&op) {
+            Ok(c) => input.object = c,
+            Err(e) => errors.push(e.to_string()),
+        }
+    } else {
+        let opts = LiftOptions { object_box, voxel: Some(0.01), ..LiftOptions::default() };
+        match behave_data::lift::lift_frame(frame, lift_cams, &opts) {
+            Ok(l) => {
+                let f = |c: &behave_data::lift::Cloud| {
+                    c.points.iter().map(|p| p.map(|x| x as f64)).collect()
+                };
+                input.person = f(&l.person);
+                input.object = f(&l.object);
+                errors.extend(l.missing_cameras.iter().map(|(k, f)| format!("k{k}: missing {f}")));
+            }
+            Err(e) => errors.push(e.to_string()),
+        }
+    }
+    for (v, lc) in views.iter().zip(lift_cams) {
+        let keypoints = match frame.openpose(lc.kinect) {
+            Ok(op) => op.body.iter().map(|k| [k[0] as f64, k[1] as f64, k[2] as f64]).collect(),
+            Err(e) => {
+                errors.push(e.to_string());
+                Vec::new()
+            }
+        };
+        input.views.push(View { camera: v.camera.clone(), keypoints });
+    }
+    (input, errors)
+}
+
+/// Tracks one sequence (frames in order, resumable) and writes its npz files.
+pub fn track_sequence(
+    capture: &Capture,
+    seq: &Sequence,
+    body: &Body,
+    prior: &PosePrior,
+    opts: &TrackOptions,
+    progress: &indicatif::ProgressBar,
+) -> Result<SeqSummary> {
+    let start = std::time::Instant::now();
+    let mut summary =
+        SeqSummary { name: seq.name.clone(), frames: seq.frames.len(), ..Default::default() };
+    let cat = seq.object().to_string();
+    let template = capture.template(&cat);
+    let (object, object_box): (Option<Arc<ObjectShape>>, [f32; 3]) = match &template {
+        Ok(t) => (Some(ObjectShape::from_template(t)?), behave_data::lift::object_box(&t.mesh)),
+        Err(e) => {
+            tracing::warn!("{}: no object template ({e}); fitting the body only", seq.name);
+            (None, LiftOptions::default().object_box)
+        }
+    };
+    let calib = seq
+        .calibration()
+        .map_err(|e| FitError::Invalid(format!("{}: calibration: {e}", seq.name)))?;
+    let views: Vec<View> =
+        calib.iter().map(|c| View { camera: c.camera.clone(), keypoints: Vec::new() }).collect();
+    let lift_cams: Vec<LiftCamera> = calib.iter().map(LiftCamera::new).collect();
+    let fitter =
+        Fitter { model: body, object: object.clone(), prior: prior.clone(), cfg: opts.cfg.clone() };
+    let mut prev: Option<FrameFit> = None;
+    let mut fits: Vec<(String, FrameFit)> = Vec::new();
+    for name in &seq.frames {
+        let paths = OutputPaths::new(&opts.out, &seq.name, name, &cat, &opts.method);
+        if !opts.force {
+            if let Some(info) = read_info(&paths.info) {
+                summary.resumed += 1;
+                fits.push((name.clone(), info.fit.clone()));
+                prev = Some(info.fit);
+                progress.inc(1);
+                continue;
+            }
+        }
+        let frame = seq.frame(name);
+        let (input, input_errors) = load_input(&frame, &views, &lift_cams, object_box);
+        match fitter.fit(&input, prev.as_ref()) {
+            Ok(fit) => {
+                let status = fit.status.summary().to_string();
+                summary.partial += usize::from(status == "partial");
+                let info = FitInfo { status, method: opts.method.clone(), input_errors, fit };
+                write_frame(&paths, body, object.as_deref(), &info)?;
+                summary.fitted += 1;
+                fits.push((name.clone(), info.fit.clone()));
+                prev = Some(info.fit);
+            }
+            Err(e) => {
+                tracing::warn!("{}/{name}: fit failed: {e}", seq.name);
+                summary.failed.push((name.clone(), e.to_string()));
+            }
+        }
+        progress.inc(1);
+    }
+    write_npz(&opts.out.join(&seq.name), body, seq, &fits, object.is_some())?;
+    summary.seconds = start.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+fn write_npz(
+    dir: &Path,
+    body: &Body,
+    seq: &Sequence,
+    fits: &[(String, FrameFit)],
+    with_object: bool,
+) -> Result<()> {
+    use behave_data::write::{
+        ObjectFitAll, ObjectPose, SmplFitAll, write_object_fit_all, write_smpl_fit_all,
+    };
+    let mut params = Vec::new();
+    for (_, f) in fits {
+        let mut p = to_params(body, &f.body)?;
+        p.pose = smplh_pose(&p.pose)?;
+        p.betas.truncate(10);
+        params.push(p);
+    }
+    let frame_times: Vec<String> = fits.iter().map(|(n, _)| n.clone()).collect();
+    let smpl = SmplFitAll { frame_times: frame_times.clone(), params, gender: seq.gender() };
+    write_smpl_fit_all(dir, &smpl).map_err(|e| FitError::file(dir.join("smpl_fit_all.npz"), e))?;
+    if with_object {
+        let poses = fits
+            .iter()
+            .map(|(_, f)| ObjectPose { angle: f.obj_angle, trans: f.obj_trans })
+            .collect();
+        write_object_fit_all(dir, &ObjectFitAll { frame_times, poses })
+            .map_err(|e| FitError::file(dir.join("object_fit_all.npz"), e))?;
+    }
+    Ok(())
+}
+
+/// Tracks the selected sequences of `capture` (this shard's share), sequences in parallel.
+/// A sequence that fails (e.g. unreadable calibration) is reported and does not stop the others.
+pub fn track(
+    capture: &Capture,
+    body: &Body,
+    prior: &PosePrior,
+    opts: &TrackOptions,
+) -> Result<Vec<Result<SeqSummary>>> {
+    let names = match &opts.sequences {
+        Some(s) => s.clone(),
+        None => capture.sequences.clone(),
+    };
+    let names = opts.shard.select(&names);
+    let seqs: Vec<Result<Sequence>> = names
+        .iter()
+        .map(|n| capture.sequence(n).map_err(|e| FitError::Invalid(format!("sequence {n}: {e}"))))
+        .collect();
+    let total: usize = seqs.iter().flatten().map(|s| s.frames.len()).sum();
+    let pb = behave_jobs::progress::bar(total as u64, "frames");
+    let out = seqs
+        .into_par_iter()
+        .map(|s| {
+            s.and_then(|s| {
+                track_sequence(capture, &s, bodies.for_gender(s.gender()), prior, opts, &pb)
+            })
+        })
+        .collect();
+    pb.finish_and_clear();
+    Ok(out)
+}

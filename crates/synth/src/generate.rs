@@ -1,0 +1,384 @@
+//! The capture generator: plans sequences, simulates their motion, renders every camera and
+//! writes BEHAVE's layout with the data crate's writers (atomic, resumable, deterministic).
+
+use crate::error::{Result, SynthError};
+use crate::motion::{MOTION_FPS, MotionFrame, actions_for, behaviour, simulate, subject_betas};
+use crate::objects::{self, ObjectModel, template_centre};
+use crate::render::{Drawable, OBJECT, PERSON, body_face_colours, object_face_colours, render_views, room};
+use crate::rig::Rig;
+use crate::sensor::{SensorOptions, depth_to_sensor, mask_with_errors};
+use behave_body::{Body, BodyParams, Gender};
+use behave_data::layout::{self, CapturePaths, FramePaths};
+use behave_data::write as w;
+use behave_data::{contacts, info::SeqInfo, info::Split};
+use behave_geom::{RayTable, TriMesh, rotation};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// Which body model the subjects use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyChoice {
+    /// The committed open default body (`behave_body::open`), by subject gender.
+    Open,
+    /// The small procedural capsule body ([`crate::capsule`]): fast previews and tests.
+    Capsule,
+}
+
+/// What to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthConfig {
+    /// Number of sequences.
+    pub sequences: usize,
+    /// Frames written per sequence.
+    pub frames: usize,
+    /// Written frame rate (1 = BEHAVE's main release, up to 30).
+    pub fps: f64,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Master seed.
+    pub seed: u64,
+    /// Objects to use (empty = all 20), cycled over sequences.
+    pub objects: Vec<String>,
+    /// Subjects (1..=8) to use (empty = all), cycled over sequences.
+    pub subjects: Vec<u32>,
+    /// Actions to use (empty = each object's own list).
+    pub actions: Vec<String>,
+    /// Sensor effects.
+    pub sensor: SensorOptions,
+    /// Lens distortion on the cameras.
+    pub distortion: bool,
+    /// Rewrite frames whose files all exist.
+    pub force: bool,
+    /// Body model.
+    pub body: BodyChoice,
+    /// Write per-frame contact annotations (`<cat>_fit_contact.npz`).
+    pub contacts: bool,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        SynthConfig {
+            sequences: 2,
+            frames: 5,
+            fps: 1.0,
+            width: 640,
+            height: 480,
+            seed: 0,
+            objects: Vec::new(),
+            subjects: Vec::new(),
+            actions: Vec::new(),
+            sensor: SensorOptions::realistic(),
+            distortion: false,
+            force: false,
+            body: BodyChoice::Open,
+            contacts: true,
+        }
+    }
+}
+
+/// One planned sequence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeqPlan {
+    /// `DateXX_SubYY_<obj>_<action>`.
+    pub name: String,
+    /// Capture date.
+    pub date: String,
+    /// Subject number (1..=8).
+    pub subject: u32,
+    /// Object name.
+    pub object: String,
+    /// Action.
+    pub action: String,
+}
+
+/// What a run wrote.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Summary {
+    /// Sequence names.
+    pub sequences: Vec<String>,
+    /// Frames written.
+    pub frames_written: usize,
+    /// Frames skipped because all their files existed.
+    pub frames_skipped: usize,
+    /// Bytes of the per-frame files written.
+    pub bytes: u64,
+}
+
+/// Gender of BEHAVE subject `sub`: Sub01–05 male, Sub06–08 female.
+pub fn subject_gender(sub: u32) -> Gender {
+    if sub >= 6 { Gender::Female } else { Gender::Male }
+}
+
+/// Dates cycled over sequences (the test date Date03 first); Date03 uses Sub03–05 as BEHAVE.
+const DATE_CYCLE: [&str; 7] = ["Date03", "Date04", "Date01", "Date02", "Date05", "Date06", "Date07"];
+
+impl SynthConfig {
+    /// Checks the configuration; errors name the bad value.
+    pub fn validate(&self) -> Result<()> {
+        if self.sequences == 0 {
+            return Err(SynthError::Arg("--sequences must be at least 1".into()));
+        }
+        if self.frames == 0 {
+            return Err(SynthError::Arg("--frames must be at least 1".into()));
+        }
+        if !(self.fps > 0.0 && self.fps <= 30.0) {
+            return Err(SynthError::Arg(format!("--fps {} must be in (0, 30]", self.fps)));
+        }
+        crate::rig::check_resolution(self.width, self.height)?;
+        for o in &self.objects {
+            objects::check_name(o)?;
+        }
+        if let Some(s) = self.subjects.iter().find(|s| !(1..=8).contains(*s)) {
+            return Err(SynthError::Arg(format!("unknown subject {s}; BEHAVE has Sub01..Sub08")));
+        }
+        for a in &self.actions {
+            behaviour("boxlarge", a)?;
+        }
+        Ok(())
+    }
+
+    /// The sequences this configuration generates, in order.
+    pub fn plan(&self) -> Result<Vec<SeqPlan>> {
+        self.validate()?;
+        let objs: Vec<String> =
+            if self.objects.is_empty() { objects::OBJECT_NAMES.iter().map(|s| s.to_string()).collect() } else { self.objects.clone() };
+        let subs: Vec<u32> = if self.subjects.is_empty() { (1..=8).collect() } else { self.subjects.clone() };
+        let mut out = Vec::new();
+        for i in 0..self.sequences {
+            let object = objs[i % objs.len()].clone();
+            let own = actions_for(&object);
+            let round = i / objs.len();
+            let action = if self.actions.is_empty() {
+                own[round % own.len()].to_string()
+            } else {
+                self.actions[(i + round) % self.actions.len()].clone()
+            };
+            behaviour(&object, &action)?;
+            let subject = subs[i % subs.len()];
+            let test_subject = (3..=5).contains(&subject);
+            let date = if test_subject && i % 2 == 0 { "Date03" } else { DATE_CYCLE[1 + (i % 6)] };
+            let mut name = format!("{date}_Sub{subject:02}_{object}_{action}");
+            if out.iter().any(|p: &SeqPlan| p.name == name) {
+                name = format!("{name}{}", i / objs.len() + 1);
+            }
+            out.push(SeqPlan { name, date: date.to_string(), subject, object, action });
+        }
+        Ok(out)
+    }
+}
+
+fn data_err(e: impl std::fmt::Display) -> SynthError {
+    SynthError::Other(e.to_string())
+}
+
+/// Wavefront OBJ text of a mesh (`v` and 1-based `f` lines).
+pub fn obj_text(m: &TriMesh) -> String {
+    let mut s = String::with_capacity(m.vertices.len() * 32 + m.faces.len() * 24);
+    for v in &m.vertices {
+        s.push_str(&format!("v {} {} {}\n", v[0], v[1], v[2]));
+    }
+    for f in &m.faces {
+        s.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+    }
+    s
+}
+
+fn load_body(choice: BodyChoice, g: Gender) -> Result<Body> {
+    match choice {
+        BodyChoice::Capsule => Ok(crate::capsule::capsule_body(g)),
+        BodyChoice::Open => behave_body::open::load(g).map_err(|e| SynthError::Other(format!("open body: {e}"))),
+    }
+}
+
+/// Per-frame seed from (seed, sequence, frame, camera): SplitMix64 of the mixed inputs.
+pub fn frame_seed(seed: u64, seq: usize, frame: usize, cam: usize) -> u64 {
+    let mut z = seed ^ (seq as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (frame as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ (cam as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Per-frame files (names relative to the frame folder) whose existence marks a finished frame.
+fn frame_files(folder: &str) -> Vec<String> {
+    let mut v: Vec<String> = (0..4u32)
+        .flat_map(|k| {
+            [layout::color_file(k), layout::depth_file(k), layout::person_mask_file(k), layout::object_mask_file(k), layout::object_full_mask_file(k), layout::openpose_file(k)]
+        })
+        .collect();
+    v.push(format!("{}/{}/person_fit.ply", layout::PERSON_DIR, layout::PERSON_FIT_DIR));
+    v.push(format!("{folder}/{}/{folder}_fit.ply", layout::OBJECT_FIT_DIR));
+    v
+}
+
+/// Generates the capture under `out`. Deterministic: the same config gives identical bytes.
+pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
+    let plan = cfg.plan()?;
+    let root = CapturePaths::new(out);
+    let k = crate::rig::intrinsics(cfg.width, cfg.height, cfg.distortion);
+    for cam in 0..4u32 {
+        w::write_intrinsics(out, cam, &k).map_err(data_err)?;
+        w::write_ray_table(out, cam, &RayTable::from_intrinsics(&k)).map_err(data_err)?;
+    }
+    let mut models: Vec<ObjectModel> = Vec::new();
+    for p in &plan {
+        if !models.iter().any(|m| m.name == p.object) {
+            let m = objects::build(&p.object)?;
+            w::write_template(out, &m.name, &m.simplified.mesh).map_err(data_err)?;
+            let obj_path = root.object_dir(&m.name).join(format!("{}.obj", m.name));
+            w::write_bytes(&obj_path, obj_text(&m.full.mesh).as_bytes()).map_err(data_err)?;
+            models.push(m);
+        }
+    }
+    let mut dates: Vec<&str> = plan.iter().map(|p| p.date.as_str()).collect();
+    dates.sort();
+    dates.dedup();
+    for d in &dates {
+        let rig = Rig::new(d, cfg.width, cfg.height, cfg.distortion)?;
+        for (i, c) in rig.cameras.iter().enumerate() {
+            w::write_camera_config(out, d, i as u32, &c.cam_to_world).map_err(data_err)?;
+        }
+    }
+    let split = Split {
+        train: plan.iter().filter(|p| p.date != "Date03").map(|p| p.name.clone()).collect(),
+        test: plan.iter().filter(|p| p.date == "Date03").map(|p| p.name.clone()).collect(),
+    };
+    w::write_split(out, &split).map_err(data_err)?;
+    let bar = behave_jobs::progress::bar((plan.len() * cfg.frames) as u64, "synth");
+    let mut summary = Summary::default();
+    for (si, p) in plan.iter().enumerate() {
+        let model = models.iter().find(|m| m.name == p.object).ok_or_else(|| SynthError::Other("object model missing".into()))?;
+        let s = sequence(cfg, out, si, p, model, &bar)?;
+        summary.frames_written += s.frames_written;
+        summary.frames_skipped += s.frames_skipped;
+        summary.bytes += s.bytes;
+        summary.sequences.push(p.name.clone());
+    }
+    bar.finish_and_clear();
+    Ok(summary)
+}
+
+fn sequence(cfg: &SynthConfig, out: &Path, si: usize, p: &SeqPlan, model: &ObjectModel, bar: &indicatif::ProgressBar) -> Result<Summary> {
+    let root = CapturePaths::new(out);
+    let gender = subject_gender(p.subject);
+    let body = load_body(cfg.body, gender)?;
+    let betas: Vec<f64> = subject_betas(p.subject).into_iter().take(body.num_betas).collect();
+    let rig = Rig::new(&p.date, cfg.width, cfg.height, cfg.distortion)?;
+    let step = MOTION_FPS / cfg.fps;
+    let n30 = (((cfg.frames - 1) as f64 * step).round() as usize) + 1;
+    let motion = simulate(&body, &betas, model, &p.action, &rig, n30, frame_seed(cfg.seed, si, usize::MAX, 0))?;
+    let seq_dir = root.sequence_dir(&p.name);
+    w::write_info(&seq_dir, &SeqInfo::standard(&p.date, &p.object, gender, vec![0, 1, 2, 3])).map_err(data_err)?;
+    let centre = template_centre(model);
+    let folder = layout::object_folder(&p.object);
+    let to_pose = |m: &MotionFrame| {
+        let angle = rotation::log(&m.object.r);
+        let c = nalgebra::Vector3::from(centre);
+        let t = m.object.r * c + m.object.t;
+        behave_data::write::ObjectPose { angle: [angle.x, angle.y, angle.z], trans: [t.x, t.y, t.z] }
+    };
+    let smplh = |m: &MotionFrame| BodyParams {
+        pose: behave_body::smplh::smpl_to_smplh_pose(&m.params.pose),
+        betas: m.params.betas.clone(),
+        trans: m.params.trans,
+    };
+    let times: Vec<String> = (0..n30).map(|i| layout::frame_name(3.0 + i as f64 / MOTION_FPS)).collect();
+    w::write_smpl_fit_all(&seq_dir, &behave_data::write::SmplFitAll { frame_times: times.clone(), params: motion.iter().map(smplh).collect(), gender })
+        .map_err(data_err)?;
+    w::write_object_fit_all(&seq_dir, &behave_data::write::ObjectFitAll { frame_times: times, poses: motion.iter().map(to_pose).collect() })
+        .map_err(data_err)?;
+    let room = room(&rig.stage);
+    let room_colours: Vec<[u8; 3]> = room.1.iter().map(|&p| if p == 0 { [128, 128, 124] } else { [205, 196, 178] }).collect();
+    let obj_colours = object_face_colours(model);
+    let files = frame_files(&folder);
+    let results: Vec<Result<(bool, u64)>> = (0..cfg.frames)
+        .into_par_iter()
+        .map(|fi| {
+            let name = layout::frame_name(3.0 + fi as f64 / cfg.fps);
+            let fp = root.frame(&p.name, &name);
+            let done = !cfg.force && files.iter().all(|f| fp.file(f).exists());
+            let r = if done {
+                Ok((false, 0))
+            } else {
+                let m = &motion[((fi as f64 * step).round() as usize).min(n30 - 1)];
+                frame(cfg, &fp, si, fi, &body, model, &folder, m, &rig, (&room.0, &room_colours), &obj_colours, to_pose(m), smplh(m))
+                    .map(|b| (true, b))
+            };
+            bar.inc(1);
+            r
+        })
+        .collect();
+    let mut s = Summary::default();
+    for r in results {
+        let (written, b) = r?;
+        if written {
+            s.frames_written += 1;
+        } else {
+            s.frames_skipped += 1;
+        }
+        s.bytes += b;
+    }
+    Ok(s)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn frame(
+    cfg: &SynthConfig,
+    fp: &FramePaths,
+    si: usize,
+    fi: usize,
+    body: &Body,
+    model: &ObjectModel,
+    folder: &str,
+    m: &MotionFrame,
+    rig: &Rig,
+    room: (&TriMesh, &[[u8; 3]]),
+    obj_colours: &[[u8; 3]],
+    obj_pose: behave_data::write::ObjectPose,
+    smplh: BodyParams,
+) -> Result<u64> {
+    let posed = body.forward(&m.params).map_err(data_err)?;
+    let body_mesh = body.mesh(&posed);
+    let obj_mesh = model.simplified.mesh.transformed(&m.object);
+    let draw = [
+        Drawable::new(room.0, room.1.to_vec()),
+        Drawable::new(&body_mesh, body_face_colours(&body_mesh.faces, body.part_labels.as_deref())),
+        Drawable::new(&obj_mesh, obj_colours.to_vec()),
+    ];
+    let kp3 = behave_body::keypoints::keypoints(body, &posed);
+    let mut bytes = 0u64;
+    let (wd, ht) = (cfg.width, cfg.height);
+    for (k, cam) in rig.cameras.iter().enumerate() {
+        let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, si, fi, k));
+        let v = render_views(&draw, cam);
+        let depth = depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);
+        let pm = mask_with_errors(&v.scene.mask(PERSON), wd as usize, &cfg.sensor, &mut rng);
+        let om = mask_with_errors(&v.scene.mask(OBJECT), wd as usize, &cfg.sensor, &mut rng);
+        let full = v.object_only.mask(OBJECT);
+        let kp = crate::keypoints::detect(&kp3, cam, &v.scene, &cfg.sensor, &mut rng);
+        let k = k as u32;
+        w::write_color(&fp.file(&layout::color_file(k)), wd, ht, &v.rgb).map_err(data_err)?;
+        w::write_depth(&fp.file(&layout::depth_file(k)), wd, ht, &depth).map_err(data_err)?;
+        w::write_mask(&fp.file(&layout::person_mask_file(k)), wd, ht, &pm).map_err(data_err)?;
+        w::write_mask(&fp.file(&layout::object_mask_file(k)), wd, ht, &om).map_err(data_err)?;
+        w::write_mask(&fp.file(&layout::object_full_mask_file(k)), wd, ht, &full).map_err(data_err)?;
+        w::write_openpose(&fp.file(&layout::openpose_file(k)), &kp).map_err(data_err)?;
+    }
+    w::write_object_fit(fp, folder, &obj_pose, Some(&obj_mesh)).map_err(data_err)?;
+    if cfg.contacts {
+        let cb = contacts::ContactBody { mesh: &body_mesh, part_labels: body.part_labels.as_deref(), canonical: Some(&body.v_template) };
+        let opts = contacts::ContactOptions { samples: 2000, seed: frame_seed(cfg.seed, si, fi, 99), ..Default::default() };
+        let c = contacts::annotate(&obj_mesh, &cb, &opts).map_err(data_err)?;
+        contacts::write_contacts(&fp.object_contact_npz(folder), &c).map_err(data_err)?;
+    }
+    // The person fit is written last: its mesh marks the frame as complete.
+    w::write_person_fit(fp, &smplh, Some(&body_mesh)).map_err(data_err)?;
+    for f in std::fs::read_dir(&fp.dir).map_err(|e| SynthError::io(&fp.dir, e))?.flatten() {
+        bytes += f.metadata().map(|m| m.len()).unwrap_or(0);
+    }
+    Ok(bytes)
+}
