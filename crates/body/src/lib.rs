@@ -15,7 +15,7 @@
 //! - [`diffused`]: the diffused (volumetric) body of LoopReg / BEHAVE, with Jacobians.
 //! - [`open`]: the committed open default body (CC0 MakeHuman assets).
 //! - [`synthetic`]: a synthetic SMPL-like body for tests and benchmarks.
-//! - [`error`]: [`BodyError`].
+//! - [`error`]: the error type, [`BodyError`].
 
 pub mod diffused;
 pub mod error;

@@ -162,6 +162,32 @@ fn compare(body: &Body, seeds: std::ops::Range<u64>) {
         assert!(arrays.contains_key(key), "{key}");
     }
     let reloaded = behave_body::load(&path).unwrap();
+    // The export round-trips bit for bit (exact zeros are dropped from the sparse rows).
+    assert_eq!(reloaded.v_template, body.v_template);
+    assert_eq!(reloaded.faces, body.faces);
+    assert_eq!(reloaded.parents, body.parents);
+    assert_eq!(reloaded.shapedirs, body.shapedirs);
+    assert_eq!(reloaded.posedirs, body.posedirs);
+    let nz = |rows: &Vec<Vec<(u32, f64)>>| -> Vec<Vec<(u32, f64)>> {
+        rows.iter()
+            .map(|r| {
+                let mut r: Vec<_> = r.iter().copied().filter(|e| e.1 != 0.0).collect();
+                r.sort_by_key(|e| e.0);
+                r
+            })
+            .collect()
+    };
+    assert_eq!(nz(&reloaded.j_regressor), nz(&body.j_regressor));
+    let nzw = |rows: &Vec<Vec<(u16, f64)>>| -> Vec<Vec<(u16, f64)>> {
+        rows.iter()
+            .map(|r| {
+                let mut r: Vec<_> = r.iter().copied().filter(|e| e.1 != 0.0).collect();
+                r.sort_by_key(|e| e.0);
+                r
+            })
+            .collect()
+    };
+    assert_eq!(nzw(&reloaded.weights), nzw(&body.weights));
     for seed in seeds {
         let mut r = ChaCha8Rng::seed_from_u64(seed);
         let p = BodyParams {

@@ -390,3 +390,17 @@ fn smplh_and_smplx_kinds_and_beta_selection() {
         assert_eq!(joints.len(), nj);
     }
 }
+
+#[test]
+fn resolve_open_names_and_paths() {
+    assert_eq!(behave_body::resolve("open").unwrap().gender, Gender::Neutral);
+    assert_eq!(behave_body::resolve("open-male").unwrap().gender, Gender::Male);
+    let f = behave_body::resolve("open-female").unwrap();
+    assert_eq!((f.gender, f.kind), (Gender::Female, BodyKind::Open));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("SMPL_NEUTRAL.npz");
+    write_npz(&path, &arrays(&tiny(7)), true);
+    let b = behave_body::resolve(path.to_str().unwrap()).unwrap();
+    assert_eq!((b.kind, b.gender), (BodyKind::Smpl, Gender::Neutral));
+    assert!(behave_body::resolve("open-robot").is_err());
+}

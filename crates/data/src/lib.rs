@@ -36,6 +36,8 @@
 //! | contacts | `<cat>/fit01/<cat>_fit_contact.npz` |
 //! | split | `split.json` |
 
+#![warn(missing_docs)]
+
 pub mod batch;
 pub mod calib;
 pub mod capture;

@@ -249,6 +249,18 @@ pub fn capture_report(
             ));
         }
     }
+    if only.is_none() {
+        // Sequence folders that `Capture::open` ignored because they lack an info.json.
+        if let Ok(rd) = std::fs::read_dir(capture.root.join(layout::SEQUENCES_DIR)) {
+            let mut lacking: Vec<String> = rd
+                .flatten()
+                .filter(|e| e.path().is_dir() && !e.path().join(layout::INFO_FILE).is_file())
+                .map(|e| format!("{}: missing {}", e.path().display(), layout::INFO_FILE))
+                .collect();
+            lacking.sort();
+            r.broken.extend(lacking);
+        }
+    }
     r.objects = capture.objects().unwrap_or_default();
     let mut used: Vec<String> = r.sequences.iter().map(|s| s.object.clone()).collect();
     used.sort();

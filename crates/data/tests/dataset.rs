@@ -281,6 +281,16 @@ fn missing_camera_corrupt_image_and_empty_masks() {
     assert!(s.malformed[0].contains("t0003.033/k1.color.jpg"), "{:?}", s.malformed);
     assert_eq!(s.empty_masks.len(), 8, "{:?}", s.empty_masks);
     assert_eq!(s.empty_clouds.len(), 2, "{:?}", s.empty_clouds);
+    // A sequence folder without info.json is reported.
+    std::fs::create_dir_all(dir.path().join("sequences/Date04_Sub02_stool")).unwrap();
+    let rep = behave_data::report::capture_report(
+        &Capture::open(dir.path()).unwrap(),
+        None,
+        false,
+        &no_tick,
+    );
+    assert_eq!(rep.broken.len(), 1, "{:?}", rep.broken);
+    assert!(rep.broken[0].contains("Date04_Sub02_stool") && rep.broken[0].contains("info.json"));
     // A frame with no camera left is an error.
     let cams: Vec<_> = seq.calibration().unwrap().iter().map(lift::LiftCamera::new).collect();
     let e = lift::lift_frame(&a, &cams[3..], &opts).unwrap_err();

@@ -13,19 +13,17 @@
 //! (wrong vertex counts, NaNs) are recorded per frame as failures. Neither is silently skipped.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use behave_body::Body;
-use behave_data::capture::{Capture, Frame, Sequence};
-use behave_data::contacts::params_for_body;
-use behave_data::fits::{read_object_fit, read_person_fit};
-use behave_data::layout::object_folder_candidates;
 use behave_data::ObjectTemplate;
-use behave_geom::TriMesh;
+use behave_data::capture::{Capture, Sequence};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::metrics::{FrameErrors, FrameMeshes, Stats, align, frame_errors};
+use crate::contact::{ContactScore, pooled, score_files};
+pub use crate::load::{gt_meshes, pred_meshes, visibility_k1};
+use crate::metrics::{FrameErrors, FrameMeshes, Stats, accel_error_cm, align, frame_errors, transform};
 
 /// Which frames share one alignment, and which frames count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -97,7 +95,7 @@ impl EvalConfig {
 }
 
 /// The outcome of one frame.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FrameRecord {
     /// Sequence name.
     pub sequence: String,
@@ -108,15 +106,21 @@ pub struct FrameRecord {
     /// `ok`, `missing` (no prediction), `failed` (unreadable/inconsistent), `filtered` (protocol).
     pub status: String,
     /// Why the frame is not `ok`.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
     /// The errors, for `ok` frames.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub errors: Option<FrameErrors>,
+    /// Contact scores, for `ok` frames with a predicted and a ground-truth contact file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact: Option<ContactScore>,
+    /// Why the contacts of an `ok` frame could not be scored (unreadable contact file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_error: Option<String>,
 }
 
 /// Aligned / unaligned statistics of one metric.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Pair {
     /// After the protocol's alignment.
     pub aligned: Stats,
@@ -125,7 +129,7 @@ pub struct Pair {
 }
 
 /// Statistics over a set of frames.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Frames with errors.
     pub frames: usize,
@@ -137,6 +141,51 @@ pub struct Summary {
     pub smpl_chamfer_cm: Pair,
     /// Object Chamfer, cm.
     pub obj_chamfer_cm: Pair,
+    /// Pooled contact scores of the frames with contact files (absent when there are none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact: Option<ContactScore>,
+    /// Acceleration error after the window alignment (window protocol, runs of ≥ 3 evaluated
+    /// consecutive frames; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_cm: Option<AccelError>,
+}
+
+/// VisTracker's acceleration error, cm, pooled over runs of consecutive evaluated frames inside
+/// each alignment window (weighted by the interior frames of each run).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct AccelError {
+    /// Body vertices.
+    pub smpl: f64,
+    /// Object vertices (absent when the predicted object topology differs from the truth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obj: Option<f64>,
+    /// Interior frames that entered the mean.
+    pub frames: usize,
+}
+
+/// Running sums of [`AccelError`].
+#[derive(Debug, Clone, Copy, Default)]
+struct AccelSum {
+    smpl: f64,
+    obj: f64,
+    frames: usize,
+    obj_frames: usize,
+}
+
+impl AccelSum {
+    fn add(&mut self, o: &AccelSum) {
+        self.smpl += o.smpl;
+        self.obj += o.obj;
+        self.frames += o.frames;
+        self.obj_frames += o.obj_frames;
+    }
+    fn result(&self) -> Option<AccelError> {
+        (self.frames > 0).then(|| AccelError {
+            smpl: self.smpl / self.frames as f64,
+            obj: (self.obj_frames > 0).then(|| self.obj / self.obj_frames as f64),
+            frames: self.frames,
+        })
+    }
 }
 
 impl Summary {
@@ -152,12 +201,14 @@ impl Summary {
             obj_v2v_cm: pair(|e| e.obj_v2v_aligned, |e| e.obj_v2v_unaligned),
             smpl_chamfer_cm: pair(|e| e.smpl_chamfer_aligned, |e| e.smpl_chamfer_unaligned),
             obj_chamfer_cm: pair(|e| e.obj_chamfer_aligned, |e| e.obj_chamfer_unaligned),
+            contact: None,
+            accel_cm: None,
         }
     }
 }
 
 /// The evaluation report (serialised as the `behave eval --json` file; schema in `docs/eval_json.md`).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Report {
     /// Protocol used.
     pub protocol: String,
@@ -197,15 +248,19 @@ pub enum EvalError {
 pub fn evaluate(cfg: &EvalConfig) -> Result<Report, EvalError> {
     let capture = Capture::open(&cfg.data)?;
     let mut seqs: Vec<String> = match (cfg.split.as_str(), capture.split()?) {
-        ("all", _) | (_, None) => capture.sequences.clone(),
+        ("all", _) | ("test" | "train", None) => capture.sequences.clone(),
         ("test", Some(s)) => s.test,
         ("train", Some(s)) => s.train,
         (other, _) => return Err(EvalError::Config(format!("unknown split `{other}` (test, train, all)"))),
     };
     if let Some(only) = &cfg.sequences {
+        if let Some(bad) = only.iter().find(|s| !capture.sequences.contains(s)) {
+            return Err(EvalError::Config(format!("sequence `{bad}` is not in {}", cfg.data.display())));
+        }
         seqs.retain(|s| only.contains(s));
     }
     let mut per_frame = Vec::new();
+    let mut accel = BTreeMap::new();
     for name in &seqs {
         let seq = capture.sequence(name)?;
         let body = match &cfg.model {
@@ -213,103 +268,178 @@ pub fn evaluate(cfg: &EvalConfig) -> Result<Report, EvalError> {
             None => behave_body::open::load(seq.gender())?,
         };
         let template = capture.template(seq.object()).ok();
-        per_frame.extend(evaluate_sequence(cfg, &seq, &body, template.as_ref()));
+        let (records, acc) = evaluate_sequence(cfg, &seq, &body, template.as_ref());
+        per_frame.extend(records);
+        accel.insert(name.clone(), acc);
     }
-    Ok(report(cfg, per_frame))
+    Ok(report(cfg, per_frame, &accel))
 }
 
-fn evaluate_sequence(cfg: &EvalConfig, seq: &Sequence, body: &Body, template: Option<&ObjectTemplate>) -> Vec<FrameRecord> {
+fn new_record(seq: &Sequence, frame: &str) -> FrameRecord {
+    FrameRecord {
+        sequence: seq.name.clone(),
+        frame: frame.to_string(),
+        object: seq.object().to_string(),
+        status: "ok".into(),
+        reason: None,
+        errors: None,
+        contact: None,
+        contact_error: None,
+    }
+}
+
+type Loaded = (FrameRecord, Option<(FrameMeshes, FrameMeshes)>);
+
+fn load_frame(
+    cfg: &EvalConfig,
+    seq: &Sequence,
+    f: &behave_data::Frame,
+    body: &Body,
+    template: Option<&ObjectTemplate>,
+) -> Loaded {
+    let mut rec = new_record(seq, &f.name);
+    let mut fail = |status: &str, reason: String| {
+        rec.status = status.into();
+        rec.reason = Some(reason);
+    };
+    if cfg.protocol == Protocol::Chore {
+        match visibility_k1(f) {
+            Some(v) if v >= 0.3 => {}
+            Some(v) => {
+                fail("filtered", format!("k1 object visibility {v:.3} < 0.3"));
+                return (rec, None);
+            }
+            None => {
+                fail("filtered", "no k1 object masks".into());
+                return (rec, None);
+            }
+        }
+    }
+    let gt = match gt_meshes(f, body, template) {
+        Ok(m) => m,
+        Err(e) => {
+            fail("failed", format!("ground truth: {e}"));
+            return (rec, None);
+        }
+    };
+    let dir = cfg.pred.join(&seq.name).join(&f.name);
+    let obj_fit = cfg.obj_fit.as_deref().unwrap_or(&cfg.fit);
+    match pred_meshes(&dir, seq.object(), &cfg.fit, obj_fit, body, template) {
+        Ok(Some(p)) => return (rec, Some((p, gt))),
+        Ok(None) => fail("missing", format!("no prediction in {}", dir.display())),
+        Err(e) => fail("failed", e),
+    }
+    (rec, None)
+}
+
+fn evaluate_sequence(
+    cfg: &EvalConfig,
+    seq: &Sequence,
+    body: &Body,
+    template: Option<&ObjectTemplate>,
+) -> (Vec<FrameRecord>, AccelSum) {
     let frames = seq.frame_list();
-    let obj_fit = cfg.obj_fit.clone().unwrap_or_else(|| cfg.fit.clone());
-    // Load every frame's meshes (parallel); keep the records in frame order.
-    let loaded: Vec<(FrameRecord, Option<(FrameMeshes, FrameMeshes)>)> = frames
-        .par_iter()
-        .map(|f| {
-            let mut rec = FrameRecord {
-                sequence: seq.name.clone(),
-                frame: f.name.clone(),
-                object: seq.object().to_string(),
-                status: "ok".into(),
-                reason: None,
-                errors: None,
-            };
-            if cfg.protocol == Protocol::Chore {
-                match visibility_k1(f) {
-                    Some(v) if v >= 0.3 => {}
-                    v => {
-                        rec.status = "filtered".into();
-                        rec.reason = Some(match v {
-                            Some(v) => format!("k1 object visibility {v:.3} < 0.3"),
-                            None => "no k1 object masks".into(),
-                        });
-                        return (rec, None);
-                    }
-                }
-            }
-            let gt = match gt_meshes(f, body, template) {
-                Ok(m) => m,
-                Err(e) => {
-                    rec.status = "failed".into();
-                    rec.reason = Some(format!("ground truth: {e}"));
-                    return (rec, None);
-                }
-            };
-            let dir = cfg.pred.join(&seq.name).join(&f.name);
-            match pred_meshes(&dir, seq.object(), &cfg.fit, &obj_fit, body, template) {
-                Ok(Some(p)) => (rec, Some((p, gt))),
-                Ok(None) => {
-                    rec.status = "missing".into();
-                    rec.reason = Some(format!("no prediction in {}", dir.display()));
-                    (rec, None)
-                }
-                Err(e) => {
-                    rec.status = "failed".into();
-                    rec.reason = Some(e);
-                    (rec, None)
-                }
-            }
-        })
-        .collect();
+    let obj_fit = cfg.obj_fit.as_deref().unwrap_or(&cfg.fit);
+    // Load every frame's meshes (parallel); the records stay in frame order.
+    let loaded: Vec<Loaded> = frames.par_iter().map(|f| load_frame(cfg, seq, f, body, template)).collect();
     let window = match cfg.protocol {
         Protocol::Window(n) => n,
         _ => 1,
     };
     let mut out: Vec<FrameRecord> = Vec::with_capacity(loaded.len());
-    for chunk in loaded.chunks(window) {
+    let mut accel = AccelSum::default();
+    for (chunk, chunk_frames) in loaded.chunks(window).zip(frames.chunks(window)) {
         let pairs: Vec<(&FrameMeshes, &FrameMeshes)> =
             chunk.iter().filter_map(|(_, m)| m.as_ref().map(|(p, g)| (p, g))).collect();
         let alignment = if pairs.is_empty() { None } else { Some(align(&pairs)) };
-        for (rec, m) in chunk {
+        // Aligned prediction + truth of the current run of consecutive evaluated frames.
+        let mut run: Vec<(FrameMeshes, &FrameMeshes)> = Vec::new();
+        for ((rec, m), frame) in chunk.iter().zip(chunk_frames) {
             let mut rec = rec.clone();
+            let mut evaluated = false;
             if let (Some((p, g)), Some(al)) = (m, &alignment) {
                 let res = al.as_ref().map_err(|e| e.clone()).and_then(|(s, smpl_only)| {
-                    frame_errors(p, g, s, *smpl_only, cfg.chamfer_samples, cfg.seed)
+                    frame_errors(p, g, s, *smpl_only, cfg.chamfer_samples, cfg.seed).map(|e| (e, s))
                 });
                 match res {
-                    Ok(e) => rec.errors = Some(e),
+                    Ok((e, s)) => {
+                        rec.errors = Some(e);
+                        evaluated = true;
+                        let dir = cfg.pred.join(&seq.name).join(&frame.name);
+                        if let Some(pc) = crate::load::pred_contact_path(&dir, seq.object(), obj_fit) {
+                            match score_files(&pc, &crate::load::gt_contact_path(frame), s) {
+                                Ok(c) => rec.contact = c,
+                                Err(e) => rec.contact_error = Some(e),
+                            }
+                        }
+                        if window > 1 {
+                            run.push((FrameMeshes { body: transform(&p.body, s), object: transform(&p.object, s) }, g));
+                        }
+                    }
                     Err(e) => {
                         rec.status = "failed".into();
                         rec.reason = Some(e);
                     }
                 }
             }
+            if !evaluated {
+                accel.add(&run_accel(&run));
+                run.clear();
+            }
             out.push(rec);
         }
+        accel.add(&run_accel(&run));
     }
-    out
+    (out, accel)
 }
 
-fn report(cfg: &EvalConfig, per_frame: Vec<FrameRecord>) -> Report {
-    let ok: Vec<&FrameRecord> = per_frame.iter().filter(|r| r.errors.is_some()).collect();
-    let errs = |f: &dyn Fn(&FrameRecord) -> bool| -> Vec<FrameErrors> {
-        ok.iter().filter(|r| f(r)).filter_map(|r| r.errors).collect()
-    };
-    let mut per_sequence = BTreeMap::new();
-    let mut per_object = BTreeMap::new();
-    for r in &ok {
-        per_sequence.entry(r.sequence.clone()).or_insert_with(|| Summary::of(&errs(&|x| x.sequence == r.sequence)));
-        per_object.entry(r.object.clone()).or_insert_with(|| Summary::of(&errs(&|x| x.object == r.object)));
+/// Acceleration sums of one run of consecutive frames (nothing below 3 frames).
+fn run_accel(run: &[(FrameMeshes, &FrameMeshes)]) -> AccelSum {
+    if run.len() < 3 {
+        return AccelSum::default();
     }
+    let interior = run.len() - 2;
+    let verts = |f: fn(&FrameMeshes) -> &[[f32; 3]], pred: bool| -> Vec<&[[f32; 3]]> {
+        run.iter().map(|(p, g)| if pred { f(p) } else { f(g) }).collect()
+    };
+    let body = accel_error_cm(&verts(|m| &m.body.vertices, true), &verts(|m| &m.body.vertices, false));
+    let obj = accel_error_cm(&verts(|m| &m.object.vertices, true), &verts(|m| &m.object.vertices, false));
+    match body {
+        Some(b) => AccelSum {
+            smpl: b * interior as f64,
+            obj: obj.unwrap_or(0.0) * interior as f64,
+            frames: interior,
+            obj_frames: if obj.is_some() { interior } else { 0 },
+        },
+        None => AccelSum::default(),
+    }
+}
+
+fn summary(records: &[&FrameRecord]) -> Summary {
+    let errs: Vec<FrameErrors> = records.iter().filter_map(|r| r.errors).collect();
+    let contacts: Vec<ContactScore> = records.iter().filter_map(|r| r.contact).collect();
+    Summary { contact: pooled(&contacts), ..Summary::of(&errs) }
+}
+
+fn report(cfg: &EvalConfig, per_frame: Vec<FrameRecord>, accel: &BTreeMap<String, AccelSum>) -> Report {
+    let ok: Vec<&FrameRecord> = per_frame.iter().filter(|r| r.errors.is_some()).collect();
+    let mut by_seq: BTreeMap<String, Vec<&FrameRecord>> = BTreeMap::new();
+    let mut by_obj: BTreeMap<String, Vec<&FrameRecord>> = BTreeMap::new();
+    for r in &ok {
+        by_seq.entry(r.sequence.clone()).or_default().push(r);
+        by_obj.entry(r.object.clone()).or_default().push(r);
+    }
+    let mut total = AccelSum::default();
+    let per_sequence = by_seq
+        .into_iter()
+        .map(|(k, v)| {
+            let a = accel.get(&k).copied().unwrap_or_default();
+            total.add(&a);
+            let s = Summary { accel_cm: a.result(), ..summary(&v) };
+            (k, s)
+        })
+        .collect();
+    let per_object = by_obj.into_iter().map(|(k, v)| (k, summary(&v))).collect();
     let count = |s: &str| per_frame.iter().filter(|r| r.status == s).count();
     Report {
         protocol: match cfg.protocol {
@@ -317,7 +447,7 @@ fn report(cfg: &EvalConfig, per_frame: Vec<FrameRecord>) -> Report {
             Protocol::Chore => "chore".into(),
             Protocol::Window(n) => format!("window:{n}"),
         },
-        overall: Summary::of(&errs(&|_| true)),
+        overall: Summary { accel_cm: total.result(), ..summary(&ok) },
         frames_evaluated: ok.len(),
         frames_missing: count("missing"),
         frames_failed: count("failed"),
@@ -326,87 +456,4 @@ fn report(cfg: &EvalConfig, per_frame: Vec<FrameRecord>) -> Report {
         per_object,
         per_frame,
     }
-}
-
-/// CHORE's k1 visibility ratio `#(obj_rend_mask) / #(obj_rend_full)`, `None` without masks.
-pub fn visibility_k1(frame: &Frame) -> Option<f64> {
-    let vis = frame.object_mask(1).ok()?;
-    let full = frame.object_full_mask(1).ok()?;
-    let n_full = full.count();
-    (n_full > 0).then(|| vis.count() as f64 / n_full as f64)
-}
-
-fn gt_meshes(f: &Frame, body: &Body, template: Option<&ObjectTemplate>) -> Result<FrameMeshes, String> {
-    let dir = &f.paths.dir;
-    let folder = f.object_folder();
-    let person = mesh_or_params(
-        &f.paths.person_fit_ply(),
-        &f.paths.person_fit_pkl(),
-        |p| person_from_pkl(p, body),
-    )?
-    .ok_or_else(|| format!("{}: no person_fit", dir.display()))?;
-    let object = mesh_or_params(&f.paths.object_fit_ply(&folder), &f.paths.object_fit_pkl(&folder), |p| {
-        object_from_pkl(p, template)
-    })?
-    .ok_or_else(|| format!("{}: no object fit", dir.display()))?;
-    Ok(FrameMeshes { body: person, object })
-}
-
-fn pred_meshes(
-    dir: &Path,
-    object: &str,
-    fit: &str,
-    obj_fit: &str,
-    body: &Body,
-    template: Option<&ObjectTemplate>,
-) -> Result<Option<FrameMeshes>, String> {
-    let pdir = dir.join("person").join(fit);
-    let person = mesh_or_params(&pdir.join("person_fit.ply"), &pdir.join("person_fit.pkl"), |p| person_from_pkl(p, body))?;
-    let mut obj = None;
-    for folder in object_folder_candidates(object) {
-        let odir = dir.join(&folder).join(obj_fit);
-        let m = mesh_or_params(&odir.join(format!("{folder}_fit.ply")), &odir.join(format!("{folder}_fit.pkl")), |p| {
-            object_from_pkl(p, template)
-        })?;
-        if m.is_some() {
-            obj = m;
-            break;
-        }
-    }
-    match (person, obj) {
-        (None, None) => Ok(None),
-        (Some(b), Some(o)) => Ok(Some(FrameMeshes { body: b, object: o })),
-        (None, Some(_)) => Err(format!("{}: object predicted but no person_fit", dir.display())),
-        (Some(_), None) => Err(format!("{}: person predicted but no object fit", dir.display())),
-    }
-}
-
-/// Reads a mesh file when it exists, else builds the mesh from the parameter file, else `None`.
-fn mesh_or_params(
-    ply: &Path,
-    pkl: &Path,
-    from_params: impl Fn(&Path) -> Result<TriMesh, String>,
-) -> Result<Option<TriMesh>, String> {
-    let m = if ply.is_file() {
-        behave_geom::ply::read(ply).map_err(|e| e.to_string())?
-    } else if pkl.is_file() {
-        from_params(pkl)?
-    } else {
-        return Ok(None);
-    };
-    if let Some(i) = m.vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
-        return Err(format!("{}: vertex {i} is not finite", if ply.is_file() { ply } else { pkl }.display()));
-    }
-    Ok(Some(m))
-}
-
-fn person_from_pkl(path: &Path, body: &Body) -> Result<TriMesh, String> {
-    let params = params_for_body(body, &read_person_fit(path).map_err(|e| e.to_string())?);
-    let posed = body.forward(&params).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(body.mesh(&posed))
-}
-
-fn object_from_pkl(path: &Path, template: Option<&ObjectTemplate>) -> Result<TriMesh, String> {
-    let t = template.ok_or_else(|| format!("{}: no object template to pose", path.display()))?;
-    Ok(t.posed(&read_object_fit(path).map_err(|e| e.to_string())?))
 }

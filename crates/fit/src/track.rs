@@ -381,7 +381,7 @@ fn write_npz(
 /// A sequence that fails (e.g. unreadable calibration) is reported and does not stop the others.
 pub fn track(
     capture: &Capture,
-    body: &Body,
+    bodies: &Bodies,
     prior: &PosePrior,
     opts: &TrackOptions,
 ) -> Result<Vec<Result<SeqSummary>>> {

@@ -1,11 +1,36 @@
 //! Benchmark: 30k closest-point queries (`MeshIndex::closest_many`) against a 13 862-vertex /
 //! 27 720-triangle UV sphere, plus BVH build and refit. Run with
-//! `cargo bench -p behave-geom --bench closest_point`; prints median wall times.
+//! `cargo bench -p behave-geom --bench closest_point`.
+//!
+//! Prints the median wall time (`behave_geom::timing::median_secs`) and, because the build
+//! machine is shared, the process CPU time per run (all threads, from `/proc/self/stat`): on an
+//! otherwise idle machine the wall time is about CPU time / threads.
 
 use behave_geom::spatial::{MeshIndex, shapes};
 use behave_geom::timing::median_secs;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// Process CPU seconds (user + system) so far; 0 where `/proc` is unavailable.
+fn cpu_secs() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<f64> = rest.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+    f.get(11).zip(f.get(12)).map_or(0.0, |(u, s)| (u + s) / 100.0)
+}
+
+/// Prints and returns (median wall, CPU per run) of `f`, in ms.
+fn measure(what: &str, iters: usize, mut f: impl FnMut()) -> (f64, f64) {
+    let wall = median_secs(iters, &mut f) * 1e3;
+    let c0 = cpu_secs();
+    for _ in 0..iters {
+        f();
+    }
+    let cpu = (cpu_secs() - c0) / iters as f64 * 1e3;
+    println!("  {what:<42} median {wall:8.3} ms   cpu/run {cpu:8.2} ms");
+    (wall, cpu)
+}
 
 fn main() {
     let mesh = shapes::uv_sphere([0.0, 0.0, 2.0], 0.5, 100, 140);
@@ -18,37 +43,35 @@ fn main() {
         .iter()
         .map(|p| p.map(|c| c + rng.random_range(-0.03..0.03)))
         .collect();
-    // Harder queries: uniform in a box twice the sphere's size.
+    // Hard queries: uniform in a box twice the sphere's size (many deep inside, where every
+    // triangle is almost equally far).
     let far: Vec<[f32; 3]> = (0..30_000)
         .map(|_| {
             [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(1.0..3.0)]
         })
         .collect();
-    let build = median_secs(10, || {
+    let threads = rayon::current_num_threads();
+    println!("closest_point: mesh {nv} vertices / {nf} triangles, {threads} threads");
+    measure("MeshIndex::new (BVH build)", 10, || {
         std::hint::black_box(MeshIndex::new(&mesh).expect("index"));
     });
     let mut index = MeshIndex::new(&mesh).expect("index");
     let mut sum = 0.0f32;
-    let t_near =
-        median_secs(20, || sum += index.closest_many(std::hint::black_box(&near))[0].distance);
-    let t_seq = median_secs(5, || {
+    measure("closest_many, 30k near the surface (±3 cm)", 30, || {
+        sum += index.closest_many(std::hint::black_box(&near))[0].distance
+    });
+    measure("closest one by one, same 30k", 5, || {
         for q in &near {
             sum += index.closest(*q).distance;
         }
     });
-    println!("  (sequential one-by-one, 30k near: {:.3} ms)", t_seq * 1e3);
-    let t_far =
-        median_secs(20, || sum += index.closest_many(std::hint::black_box(&far))[0].distance);
+    measure("closest_many, 30k uniform in 2× bbox", 3, || {
+        sum += index.closest_many(std::hint::black_box(&far))[0].distance
+    });
     let moved: Vec<[f32; 3]> =
         mesh.vertices.iter().map(|v| [v[0] * 1.1, v[1] + 0.01 * v[0], v[2]]).collect();
-    let refit = median_secs(20, || index.refit(std::hint::black_box(&moved)).expect("refit"));
-    let threads = rayon::current_num_threads();
-    println!("closest_point: mesh {nv} vertices / {nf} triangles, {threads} threads");
-    println!("  MeshIndex::new (BVH build):            median {:.3} ms", build * 1e3);
-    println!("  30k queries near the surface (±3 cm):  median {:.3} ms", t_near * 1e3);
-    println!("  30k queries uniform in 2× bbox:        median {:.3} ms", t_far * 1e3);
-    println!(
-        "  refit after moving all vertices:       median {:.3} ms   (checksum {sum:.1})",
-        refit * 1e3
-    );
+    measure("refit after moving all vertices", 30, || {
+        index.refit(std::hint::black_box(&moved)).expect("refit")
+    });
+    println!("  (checksum {sum:.1})");
 }

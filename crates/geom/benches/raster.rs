@@ -1,11 +1,33 @@
-//! Benchmark: rasterising a 27 720-triangle mesh (UV sphere filling about a third of the image
-//! height) to depth/instance/face/barycentrics at 640×480, plus 2048×1536 and a distorted camera.
-//! Run with `cargo bench -p behave-geom --bench raster`.
+//! Benchmark: rasterising a 27 720-triangle mesh (a UV sphere of radius 0.35 m at 2 m) to
+//! depth/instance/face/barycentrics at 640×480, plus a distorted camera, 2048×1536, and
+//! rendering into reused buffers. Run with `cargo bench -p behave-geom --bench raster`.
+//!
+//! Prints the median wall time and the process CPU time per run (all threads; see
+//! `benches/closest_point.rs`).
 
 use behave_geom::nalgebra::Vector3;
 use behave_geom::spatial::shapes;
 use behave_geom::timing::median_secs;
 use behave_geom::{Camera, Intrinsics, Rigid, raster};
+
+/// Process CPU seconds (user + system) so far; 0 where `/proc` is unavailable.
+fn cpu_secs() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<f64> = rest.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+    f.get(11).zip(f.get(12)).map_or(0.0, |(u, s)| (u + s) / 100.0)
+}
+
+/// Prints (median wall, CPU per run) of `f`, in ms.
+fn measure(what: &str, iters: usize, mut f: impl FnMut()) {
+    let wall = median_secs(iters, &mut f) * 1e3;
+    let c0 = cpu_secs();
+    for _ in 0..iters {
+        f();
+    }
+    let cpu = (cpu_secs() - c0) / iters as f64 * 1e3;
+    println!("  {what:<40} median {wall:8.3} ms   cpu/run {cpu:8.2} ms");
+}
 
 fn main() {
     let mesh = shapes::uv_sphere([0.05, -0.02, 2.0], 0.35, 100, 140);
@@ -16,41 +38,30 @@ fn main() {
     let mut kd = k;
     kd.dist = [0.5, -2.6, 0.0005, -0.0003, 1.5, 0.38, -2.4, 1.4];
     let distorted = Camera::new(kd, pose);
-    let run = |c: &Camera| {
-        let mut covered = 0;
-        let t = median_secs(30, || {
-            let r = raster::render(std::hint::black_box(&[(&mesh, 1)]), c);
-            covered = r.depth.iter().filter(|d| d.is_finite()).count();
-        });
-        (t, covered)
-    };
-    let (t640, c640) = run(&cam);
-    let (tdist, _) = run(&distorted);
-    let (tbig, covered) = run(&big);
-    let mut reuse = raster::RenderBuffers::empty(0, 0);
-    let mut into = |c: &Camera| {
-        median_secs(30, || raster::render_into(std::hint::black_box(&[(&mesh, 1)]), c, &mut reuse))
-    };
-    let (i640, ibig) = (into(&cam), into(&big));
-    let e640 = median_secs(30, || {
-        std::hint::black_box(raster::RenderBuffers::empty(640, 480));
+    let scene = [(&mesh, 1)];
+    let covered = raster::render(&scene, &cam).covered().iter().filter(|&&b| b).count();
+    println!(
+        "raster: {} triangles, 640×480 covers {covered} pixels, {} threads",
+        mesh.faces.len(),
+        rayon::current_num_threads()
+    );
+    measure("render 640×480 pinhole", 100, || {
+        std::hint::black_box(raster::render(std::hint::black_box(&scene), &cam));
     });
-    let ebig = median_secs(30, || {
+    measure("render 640×480 distorted", 100, || {
+        std::hint::black_box(raster::render(std::hint::black_box(&scene), &distorted));
+    });
+    measure("render 2048×1536 pinhole", 20, || {
+        std::hint::black_box(raster::render(std::hint::black_box(&scene), &big));
+    });
+    let mut reuse = raster::RenderBuffers::empty(0, 0);
+    measure("render_into 640×480 (reused buffers)", 100, || {
+        raster::render_into(std::hint::black_box(&scene), &cam, &mut reuse)
+    });
+    measure("render_into 2048×1536 (reused buffers)", 20, || {
+        raster::render_into(std::hint::black_box(&scene), &big, &mut reuse)
+    });
+    measure("RenderBuffers::empty(2048, 1536) alone", 20, || {
         std::hint::black_box(raster::RenderBuffers::empty(2048, 1536));
     });
-    let threads = rayon::current_num_threads();
-    println!("raster: {} triangles, {threads} threads", mesh.faces.len());
-    println!("  640×480 pinhole:     median {:.3} ms ({c640} pixels covered)", t640 * 1e3);
-    println!("  640×480 distorted:   median {:.3} ms", tdist * 1e3);
-    println!("  2048×1536 pinhole:   median {:.3} ms ({covered} pixels covered)", tbig * 1e3);
-    println!(
-        "  render_into, reused buffers: 640×480 {:.3} ms, 2048×1536 {:.3} ms",
-        i640 * 1e3,
-        ibig * 1e3
-    );
-    println!(
-        "  (of which empty buffers: 640×480 {:.3} ms, 2048×1536 {:.3} ms)",
-        e640 * 1e3,
-        ebig * 1e3
-    );
 }

@@ -221,9 +221,14 @@ impl ArrayData {
     /// Little-endian raw bytes of a numeric payload; `None` for object arrays.
     pub fn to_le_bytes(&self) -> Option<Vec<u8>> {
         macro_rules! enc {
-            ($v:expr) => {
-                $v.iter().flat_map(|x| x.to_le_bytes()).collect()
-            };
+            ($v:expr) => {{
+                let mut out =
+                    Vec::with_capacity($v.len() * std::mem::size_of_val(&$v[..]) / $v.len().max(1));
+                for x in $v.iter() {
+                    out.extend_from_slice(&x.to_le_bytes());
+                }
+                out
+            }};
         }
         Some(match self {
             ArrayData::Bool(v) => v.iter().map(|&b| b as u8).collect(),

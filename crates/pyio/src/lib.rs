@@ -14,6 +14,8 @@
 //!
 //! Loaded data is held as [`Value`] (the object graph) and [`NdArray`] (shape + C-order data).
 
+#![warn(missing_docs)]
+
 pub mod array;
 pub mod error;
 pub mod npy;

@@ -116,7 +116,7 @@ pub fn read_bytes(bytes: &[u8]) -> Result<BTreeMap<String, NdArray>> {
     NpzReader::from_bytes(bytes.to_vec(), "<npz bytes>")?.read_all()
 }
 
-/// Serialises arrays as an `.npz` (entries `<key>.npy`; deflated when `compressed`).
+/// Serialises arrays as an `.npz` (entries `<key>.npy`; deflated, level 1, when `compressed`).
 pub fn to_bytes(items: &[(&str, &NdArray)], compressed: bool) -> Result<Vec<u8>> {
     let method =
         if compressed { zip::CompressionMethod::Deflated } else { zip::CompressionMethod::Stored };
@@ -124,8 +124,10 @@ pub fn to_bytes(items: &[(&str, &NdArray)], compressed: bool) -> Result<Vec<u8>>
     let mut zw = zip::ZipWriter::new(Cursor::new(Vec::new()));
     for (key, array) in items {
         let npy = crate::npy::to_bytes(array).map_err(|e| e.context(format!("key `{key}`")))?;
+        // Level 1: float payloads barely compress at any level, and it is several times faster.
         let options = zip::write::SimpleFileOptions::default()
             .compression_method(method)
+            .compression_level(compressed.then_some(1))
             .large_file(npy.len() as u64 >= u32::MAX as u64);
         zw.start_file(format!("{key}.npy"), options).map_err(zerr)?;
         zw.write_all(&npy).map_err(|e| Error::Zip(e.to_string()))?;

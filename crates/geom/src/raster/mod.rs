@@ -272,7 +272,7 @@ fn fill(t: &Tri, out: &mut Band<'_>, v_hi: u32) {
             let inv_z = iz[0] + iz[1] + iz[2];
             let z = (1.0 / inv_z) as f32;
             let i = row + u as usize;
-            if !(z < out.depth[i]) {
+            if z.is_nan() || z >= out.depth[i] {
                 continue;
             }
             out.depth[i] = z;
@@ -333,7 +333,7 @@ fn setup_mesh(mesh: &TriMesh, instance: u32, camera: &Camera) -> Vec<Vec<Tri>> {
             }
             return out.into_iter().flatten();
         }
-        if zs.iter().all(|&z| !(z > NEAR)) || zs.iter().any(|z| !z.is_finite()) {
+        if zs.iter().any(|z| !z.is_finite()) || zs.iter().all(|&z| z <= NEAR) {
             return out.into_iter().flatten();
         }
         // Sutherland–Hodgman against z = NEAR, carrying barycentrics of the original face.

@@ -53,9 +53,9 @@ pub(crate) fn closest_on_triangle(
         return ((bp - (c - b) * w).length_squared(), [0.0, 1.0 - w, w], Feature::Edge(1));
     }
     if sum > 0.0 && va >= 0.0 && vb >= 0.0 && vc >= 0.0 {
-        let (v, w) = (vb / sum, vc / sum);
+        let (u, v, w) = (va / sum, vb / sum, vc / sum);
         let q = a + ab * v + ac * w;
-        return ((p - q).length_squared(), [1.0 - v - w, v, w], Feature::Face);
+        return ((p - q).length_squared(), [u, v, w], Feature::Face);
     }
     degenerate(p, [a, b, c])
 }

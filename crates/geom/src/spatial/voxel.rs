@@ -23,16 +23,16 @@ pub struct VoxelGrid {
 }
 
 impl VoxelGrid {
-    /// An empty grid. Errors unless `min < max` (both finite), `res >= 2` and `channels >= 1`.
+    /// An empty grid. Errors unless `min < max` (both finite), `2 <= res <= 1024` and `channels >= 1`.
     pub fn new(min: f32, max: f32, res: usize, channels: usize) -> Result<VoxelGrid> {
         if !(min.is_finite() && max.is_finite() && min < max) {
             return Err(GeomError::Invalid(format!(
                 "VoxelGrid: bounds must be finite with min < max, got [{min}, {max}]"
             )));
         }
-        if res < 2 || res > 2048 {
+        if !(2..=1024).contains(&res) {
             return Err(GeomError::Invalid(format!(
-                "VoxelGrid: res must be in 2..=2048, got {res}"
+                "VoxelGrid: res must be in 2..=1024, got {res}"
             )));
         }
         if channels == 0 {

@@ -11,22 +11,35 @@ pub(super) fn latin1_decode(b: &[u8]) -> String {
 /// directly (payloads of numpy arrays pickled by Python 3 are large latin-1 strings).
 pub(super) fn latin1_encode(s: &str) -> Option<Vec<u8>> {
     let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
+    let mut out = vec![0u8; b.len()];
+    let (mut i, mut j) = (0, 0);
     while i < b.len() {
+        // Copy ASCII runs eight bytes at a time.
+        if i + 8 <= b.len() && j + 8 <= out.len() {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(&b[i..i + 8]);
+            if u64::from_ne_bytes(w) & 0x8080_8080_8080_8080 == 0 {
+                out[j..j + 8].copy_from_slice(&w);
+                i += 8;
+                j += 8;
+                continue;
+            }
+        }
         let c = b[i];
         if c < 0x80 {
-            out.push(c);
+            out[j] = c;
             i += 1;
         } else if c == 0xc2 || c == 0xc3 {
             // Valid UTF-8 guarantees a continuation byte follows.
             let next = *b.get(i + 1)?;
-            out.push(((c & 0x03) << 6) | (next & 0x3f));
+            out[j] = ((c & 0x03) << 6) | (next & 0x3f);
             i += 2;
         } else {
             return None;
         }
+        j += 1;
     }
+    out.truncate(j);
     Some(out)
 }
 

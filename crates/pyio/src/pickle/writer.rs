@@ -84,13 +84,18 @@ impl Writer {
         // BINUNICODE of the latin-1 decoding of `b`, UTF-8 encoded directly.
         let len = b.len() + b.iter().filter(|&&c| c >= 0x80).count();
         self.unicode_header(len);
-        self.out.reserve(len);
+        let start = self.out.len();
+        self.out.resize(start + len, 0);
+        let dst = &mut self.out[start..];
+        let mut j = 0;
         for &c in b {
             if c < 0x80 {
-                self.out.push(c);
+                dst[j] = c;
+                j += 1;
             } else {
-                self.out.push(0xc0 | (c >> 6));
-                self.out.push(0x80 | (c & 0x3f));
+                dst[j] = 0xc0 | (c >> 6);
+                dst[j + 1] = 0x80 | (c & 0x3f);
+                j += 2;
             }
         }
         self.unicode("latin1");

@@ -168,7 +168,9 @@ impl Support {
                 for jj in 0..=(k - i) {
                     let p = a + (b - a) * (i as f64 / k as f64) + (c - a) * (jj as f64 / k as f64);
                     let hgt = -p.y;
-                    if hgt > seat_h + 0.01 {
+                    // Only the sitting surface supports: not the backrest above it, nor the
+                    // sides and legs below it (those would lift the shins).
+                    if hgt > seat_h + 0.01 || hgt < seat_h - 0.12 {
                         continue;
                     }
                     if let Some(idx) = s.cell(p.x, p.z) {
@@ -273,8 +275,8 @@ pub fn simulate(
                 continue;
             }
             let (eff, dofs, off) = match c.effector {
-                Effector::LeftHand => (j::L_HAND, arm_dofs(true), 0.025),
-                Effector::RightHand => (j::R_HAND, arm_dofs(false), 0.025),
+                Effector::LeftHand => (j::L_HAND, arm_dofs(true), 0.04),
+                Effector::RightHand => (j::R_HAND, arm_dofs(false), 0.04),
                 Effector::RightFoot => (j::R_FOOT, leg_dofs(false), 0.03),
             };
             let target = object.apply(&(c.point + c.normal * off));
@@ -293,17 +295,28 @@ pub fn simulate(
         }
         let p = params(&pose, &trans);
         let posed = body.forward(&p).map_err(|e| SynthError::Other(e.to_string()))?;
-        push_out(&mut object, obj_mesh, &posed.vertices, !key.carried && key.object != script::ObjectMotion::OnBack, &g)?;
+        let on_floor = !key.carried && key.object != script::ObjectMotion::OnBack;
+        push_out(&mut object, obj_mesh, &posed.vertices, on_floor, &g)?;
         frames.push(MotionFrame { params: p, object });
     }
     Ok(frames)
 }
 
 /// Moves `object` so no body vertex is more than [`MAX_PENETRATION`] inside it (floor objects
-/// move horizontally only).
-fn push_out(object: &mut Rigid, mesh: &TriMesh, body: &[[f64; 3]], on_floor: bool, g: &Vector3<f64>) -> Result<()> {
+/// are never pushed into the floor); returns the displacement applied.
+fn push_out(
+    object: &mut Rigid,
+    mesh: &TriMesh,
+    body: &[[f64; 3]],
+    on_floor: bool,
+    g: &Vector3<f64>,
+) -> Result<Vector3<f64>> {
     let world = mesh.transformed(object);
     let index = MeshIndex::new(&world).map_err(|e| SynthError::Other(format!("object index: {e}")))?;
+    let world_centre = {
+        let (lo, hi) = world.bounds();
+        Vector3::new((lo[0] + hi[0]) as f64 / 2.0, (lo[1] + hi[1]) as f64 / 2.0, (lo[2] + hi[2]) as f64 / 2.0)
+    };
     let mut shift = Vector3::zeros();
     for _ in 0..12 {
         let pts: Vec<[f32; 3]> = body
@@ -319,13 +332,19 @@ fn push_out(object: &mut Rigid, mesh: &TriMesh, body: &[[f64; 3]], on_floor: boo
         let dir = Vector3::new(pts[k][0] - cp[0], pts[k][1] - cp[1], pts[k][2] - cp[2]).map(|x| x as f64);
         let mut m = dir * ((-d as f64 + 0.003) / (-d as f64).max(1e-6));
         if on_floor && g.dot(&m) > 0.0 {
-            // Never push a floor object into the floor.
+            // Never push a floor object into the floor: slide it away from the vertex instead.
+            let need = m.norm();
             m -= g * g.dot(&m);
+            if m.norm() < 0.5 * need {
+                let c = world_centre - Vector3::from(body[k]);
+                let hz = c - g * g.dot(&c);
+                m = hz.normalize() * need;
+            }
         }
         shift += m;
     }
     object.t += shift;
-    Ok(())
+    Ok(shift)
 }
 
 #[cfg(test)]

@@ -205,7 +205,7 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
             let target_h = if hug { 1.15 } else if start_lifted { 1.0 } else { 0.95 };
             let lift = (target_h - o.grip_h).max(if o.big { 0.25 } else { 0.1 });
             let lift = if o.big { lift.min(0.35) } else { lift };
-            let near = if hug { 0.10 } else { 0.30 };
+            let near = if hug { 0.10 } else { 0.40 };
             let walked = walk * ramp(s, 0.38, 0.68);
             let moving = bump(s, 0.36, 0.42, 0.64, 0.7) * (walk.abs() > 0.0) as i32 as f64;
             let mut c = Vector3::new(-o.centre.x, -l * lift, -(near + o.depth / 2.0) - o.centre.z - walked);

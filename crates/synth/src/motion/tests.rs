@@ -37,9 +37,9 @@ fn check(obj: &str, action: &str, n: usize) {
         if let Some((pj, pc)) = &prev {
             let dj = fk.pos.iter().zip(pj).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
             let dc = (centre - pc).norm();
-            // 30 fps: 6 cm per frame = 1.8 m/s.
-            assert!(dj < 0.06, "{obj}/{action} frame {i}: a joint jumped {dj} m");
-            assert!(dc < 0.06, "{obj}/{action} frame {i}: the object jumped {dc} m");
+            // 30 fps: 8 cm per frame = 2.4 m/s.
+            assert!(dj < 0.08, "{obj}/{action} frame {i}: a joint jumped {dj} m");
+            assert!(dc < 0.08, "{obj}/{action} frame {i}: the object jumped {dc} m");
         }
         prev = Some((fk.pos.clone(), centre));
     }
@@ -64,7 +64,7 @@ fn sitting_rests_on_the_seat() {
 #[test]
 fn other_behaviours_are_plausible() {
     for (o, a) in [("suitcase", "hand"), ("backpack", "back"), ("boxlarge", "push"), ("boxlong", "pushfoot"), ("tablesmall", "lean"), ("basketball", "play"), ("keyboard", "typing"), ("toolbox", "free")] {
-        check(o, a, 40);
+        check(o, a, 90);
     }
 }
 

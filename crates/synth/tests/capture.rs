@@ -1,0 +1,148 @@
+//! End-to-end checks of a small simulated capture against its own ground truth, read back
+//! through `behave_data` and geom's camera functions (independent of the simulator's code).
+
+use behave_data::Capture;
+use behave_geom::spatial::MeshIndex;
+use behave_geom::{Camera, ply, raster};
+use behave_synth::generate::{BodyChoice, SynthConfig};
+use behave_synth::sensor::SensorOptions;
+use std::path::Path;
+
+fn config(clean: bool) -> SynthConfig {
+    SynthConfig {
+        sequences: 2,
+        frames: 2,
+        fps: 1.0,
+        width: 160,
+        height: 120,
+        seed: 11,
+        objects: vec!["boxmedium".into(), "chairwood".into()],
+        sensor: if clean { SensorOptions::clean() } else { SensorOptions::realistic() },
+        body: BodyChoice::Capsule,
+        ..SynthConfig::default()
+    }
+}
+
+/// Median distance (m) of the masked depth of every camera, back-projected with the written
+/// calibration, to the union of the GT person and object meshes; and the mask agreement (IoU)
+/// with a fresh render of the GT meshes.
+fn check_frame(root: &Path) -> (f32, f64) {
+    let cap = Capture::open(root).unwrap();
+    let seq = cap.sequence(&cap.sequences[0]).unwrap();
+    let frame = seq.frame_list().into_iter().next().unwrap();
+    let calib = seq.calibration().unwrap();
+    let person = ply::read(&frame.paths.person_fit_ply()).unwrap();
+    let object = ply::read(&frame.paths.object_fit_ply(&frame.object_folder())).unwrap();
+    let person_idx = MeshIndex::new(&person).unwrap();
+    let object_idx = MeshIndex::new(&object).unwrap();
+    let mut dists = Vec::new();
+    let (mut inter, mut union) = (0usize, 0usize);
+    for (k, c) in calib.iter().enumerate() {
+        let k = k as u32;
+        let cam: Camera = c.camera.clone();
+        let depth = frame.depth(k).unwrap();
+        let pm = frame.person_mask(k).unwrap();
+        let om = frame.object_mask(k).unwrap();
+        let w = depth.width as usize;
+        for (i, &d) in depth.data.iter().enumerate() {
+            if d == 0 || !(pm.data[i] || om.data[i]) {
+                continue;
+            }
+            let p = cam.intrinsics.unproject([(i % w) as f64, (i / w) as f64], d as f64 / 1000.0);
+            let q = cam.cam_to_world_point(&p).map(|x| x as f32);
+            let q = [q.x, q.y, q.z];
+            dists.push(person_idx.closest(q).distance.min(object_idx.closest(q).distance));
+        }
+        let r = raster::render(&[(&person, 1), (&object, 2)], &cam);
+        for i in 0..r.instance.len() {
+            let a = r.instance[i] == 1;
+            let b = pm.data[i];
+            inter += (a && b) as usize;
+            union += (a || b) as usize;
+        }
+    }
+    dists.sort_by(|a, b| a.total_cmp(b));
+    (dists[dists.len() / 2], inter as f64 / union.max(1) as f64)
+}
+
+#[test]
+fn clean_capture_matches_ground_truth_and_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = behave_synth::generate(&config(true), dir.path()).unwrap();
+    assert_eq!(s.sequences.len(), 2);
+    assert_eq!(s.frames_written, 4);
+    let (median, iou) = check_frame(dir.path());
+    assert!(median <= 0.002, "clean median back-projection error {median} m");
+    assert!(iou > 0.97, "person mask IoU {iou}");
+    // Resumable: a second run skips every frame and changes nothing.
+    let again = behave_synth::generate(&config(true), dir.path()).unwrap();
+    assert_eq!(again.frames_skipped, 4);
+    // Same seed, fresh folder → identical bytes.
+    let dir2 = tempfile::tempdir().unwrap();
+    behave_synth::generate(&config(true), dir2.path()).unwrap();
+    let seq = &s.sequences[0];
+    for f in ["t0003.000/k1.color.jpg", "t0003.000/k2.depth.png", "t0004.000/person/fit02/person_fit.pkl"] {
+        let a = std::fs::read(dir.path().join("sequences").join(seq).join(f)).unwrap();
+        let b = std::fs::read(dir2.path().join("sequences").join(seq).join(f)).unwrap();
+        assert!(a == b, "{f} differs between runs with the same seed");
+    }
+}
+
+#[test]
+fn noisy_capture_stays_within_a_centimetre() {
+    let dir = tempfile::tempdir().unwrap();
+    // Full default sensor effects at the default resolution (mask errors are 1–3 px).
+    let mut cfg = config(false);
+    cfg.width = 640;
+    cfg.height = 480;
+    cfg.sequences = 1;
+    cfg.frames = 1;
+    behave_synth::generate(&cfg, dir.path()).unwrap();
+    let (median, iou) = check_frame(dir.path());
+    assert!(median <= 0.01, "noisy median back-projection error {median} m");
+    assert!(iou > 0.6, "person mask IoU {iou}");
+}
+
+#[test]
+fn contacts_lie_on_both_surfaces() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = config(true);
+    cfg.sequences = 1;
+    cfg.frames = 3;
+    cfg.objects = vec!["boxmedium".into()];
+    cfg.actions = vec!["lift".into()];
+    behave_synth::generate(&cfg, dir.path()).unwrap();
+    let cap = Capture::open(dir.path()).unwrap();
+    let seq = cap.sequence(&cap.sequences[0]).unwrap();
+    let mut total = 0;
+    for frame in seq.frame_list() {
+        let folder = frame.object_folder();
+        let c = behave_data::contacts::read_contacts(&frame.paths.object_contact_npz(&folder)).unwrap();
+        let person = ply::read(&frame.paths.person_fit_ply()).unwrap();
+        let object = ply::read(&frame.paths.object_fit_ply(&folder)).unwrap();
+        let (pi, oi) = (MeshIndex::new(&person).unwrap(), MeshIndex::new(&object).unwrap());
+        for (i, p) in c.object_points.iter().enumerate() {
+            if c.label[i] {
+                total += 1;
+                assert!(oi.closest(*p).distance < 1e-3, "contact point off the object");
+                assert!(pi.closest(*p).distance < 0.02 + 1e-3 || pi.signed_distance(*p) < 0.02, "contact point 2 cm off the body");
+            }
+        }
+    }
+    assert!(total > 0, "a lift has contacts");
+}
+
+#[test]
+fn bad_arguments_are_rejected_with_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = config(true);
+    c.objects = vec!["sofa".into()];
+    let e = behave_synth::generate(&c, dir.path()).unwrap_err().to_string();
+    assert!(e.contains("sofa"), "{e}");
+    let mut c = config(true);
+    c.frames = 0;
+    assert!(behave_synth::generate(&c, dir.path()).unwrap_err().to_string().contains("--frames"));
+    let mut c = config(true);
+    c.width = 10;
+    assert!(behave_synth::generate(&c, dir.path()).unwrap_err().to_string().contains("resolution"));
+}
