@@ -70,15 +70,18 @@ pub fn run_eval(args: EvalArgs) -> anyhow::Result<()> {
         bail!("prediction folder {} does not exist", args.pred.display());
     }
     let cfg = config(&args)?;
-    let report = behave_eval::evaluate(&cfg).with_context(|| format!("evaluating {}", args.pred.display()))?;
+    let report = behave_eval::evaluate(&cfg)
+        .with_context(|| format!("evaluating {}", args.pred.display()))?;
     let md = report.markdown();
     print!("{md}");
     if let Some(p) = &args.json {
         let text = serde_json::to_string_pretty(&report).context("serialising the report")?;
-        behave_jobs::atomic_write(p, text.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
+        behave_jobs::atomic_write(p, text.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     if let Some(p) = &args.markdown {
-        behave_jobs::atomic_write(p, md.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
+        behave_jobs::atomic_write(p, md.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     if report.frames_evaluated == 0 {
         bail!(
@@ -133,7 +136,8 @@ pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
         behave_body::resolve(&args.model)?
     };
     let template = capture.template(seq.object()).ok();
-    let names: Vec<String> = if args.frames.is_empty() { seq.frames.clone() } else { args.frames.clone() };
+    let names: Vec<String> =
+        if args.frames.is_empty() { seq.frames.clone() } else { args.frames.clone() };
     let obj_fit = args.obj_fit.clone().unwrap_or_else(|| args.fit.clone());
     let mut failed = Vec::new();
     for name in &names {
@@ -155,15 +159,23 @@ pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
         match res {
             Ok(img) => {
                 let path = args.out.join(format!("{}_{}.png", seq.name, name));
-                behave_jobs::atomic_write(&path, &behave_eval::render::encode_png(&img).map_err(anyhow::Error::msg)?)
-                    .with_context(|| format!("writing {}", path.display()))?;
+                behave_jobs::atomic_write(
+                    &path,
+                    &behave_eval::render::encode_png(&img).map_err(anyhow::Error::msg)?,
+                )
+                .with_context(|| format!("writing {}", path.display()))?;
                 println!("{}", path.display());
             }
             Err(e) => failed.push(format!("{name}: {e}")),
         }
     }
     if !failed.is_empty() {
-        bail!("{} of {} frames not rendered:\n  {}", failed.len(), names.len(), failed.join("\n  "));
+        bail!(
+            "{} of {} frames not rendered:\n  {}",
+            failed.len(),
+            names.len(),
+            failed.join("\n  ")
+        );
     }
     Ok(())
 }
@@ -182,7 +194,8 @@ pub struct PlotArgs {
 /// Reads an evaluation JSON.
 fn read_report(path: &Path) -> anyhow::Result<Report> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_slice(&bytes).with_context(|| format!("{}: not an evaluation report", path.display()))
+    serde_json::from_slice(&bytes)
+        .with_context(|| format!("{}: not an evaluation report", path.display()))
 }
 
 /// Runs `behave plot`: per-frame error curves and per-object bars.
@@ -193,7 +206,8 @@ pub fn run_plot(args: PlotArgs) -> anyhow::Result<()> {
         ("object_bars.png", behave_eval::plot::object_bars_png(&report)),
     ] {
         let path = args.out.join(name);
-        behave_jobs::atomic_write(&path, &png).with_context(|| format!("writing {}", path.display()))?;
+        behave_jobs::atomic_write(&path, &png)
+            .with_context(|| format!("writing {}", path.display()))?;
         println!("{}", path.display());
     }
     Ok(())

@@ -41,16 +41,19 @@ pub struct TrainArgs {
 
 /// Runs `behave train`.
 pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
-    let net = NetConfig::by_name(&a.config).with_context(|| format!("unknown --config `{}` (tiny, lite, paper)", a.config))?;
+    let net = NetConfig::by_name(&a.config)
+        .with_context(|| format!("unknown --config `{}` (tiny, lite, paper)", a.config))?;
     let capture = Capture::open(&a.data)?;
     let split = capture.split()?.context("the dataset has no split.json")?;
     let body = behave_body::resolve(&a.model)?;
     let spec = QuerySpec::default();
     let cache = a.out.join("cache");
     let load = |seqs: &[String], what: &str| -> anyhow::Result<Vec<behave_net::TrainingSample>> {
-        let n: usize = seqs.iter().filter_map(|s| capture.sequence(s).ok()).map(|s| s.frames.len()).sum();
+        let n: usize =
+            seqs.iter().filter_map(|s| capture.sequence(s).ok()).map(|s| s.frames.len()).sum();
         let pb = behave_jobs::progress::bar(n as u64, what);
-        let (samples, failed) = load_samples(&capture, &body, seqs, &cache, &spec, a.seed, false, &|| pb.inc(1))?;
+        let (samples, failed) =
+            load_samples(&capture, &body, seqs, &cache, &spec, a.seed, false, &|| pb.inc(1))?;
         pb.finish();
         for f in &failed {
             eprintln!("warning: {}: {}", f.frame, f.error);
@@ -70,10 +73,11 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     let steps = (a.epochs * train_set.len().div_ceil(cfg.batch_size)) as u64;
     let pb = behave_jobs::progress::bar(steps, "train");
     let started = std::time::Instant::now();
-    let (net, state) = behave_net::train(&train_set, &val_set, &cfg, &a.out, a.resume, |epoch, _, l| {
-        pb.inc(1);
-        pb.set_message(format!("epoch {epoch} loss {:.3}", l.total));
-    })?;
+    let (net, state) =
+        behave_net::train(&train_set, &val_set, &cfg, &a.out, a.resume, |epoch, _, l| {
+            pb.inc(1);
+            pb.set_message(format!("epoch {epoch} loss {:.3}", l.total));
+        })?;
     pb.finish();
     let predictor = Predictor::new(&net, cfg.net.clone());
     let metrics = behave_net::metrics::evaluate(&predictor, &val_set)?;
@@ -84,7 +88,10 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
         "wall_seconds_this_invocation": started.elapsed().as_secs_f64(),
         "validation": metrics,
     });
-    behave_jobs::atomic_write(&a.out.join("metrics.json"), serde_json::to_string_pretty(&json)?.as_bytes())?;
+    behave_jobs::atomic_write(
+        &a.out.join("metrics.json"),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
     println!("{}", serde_json::to_string_pretty(&json)?);
     println!("weights: {}", a.out.join("model.bpk").display());
     Ok(())
@@ -150,14 +157,31 @@ pub fn run_predict(a: PredictArgs) -> anyhow::Result<()> {
     }
     mesh.colors = Some(colors);
     behave_geom::ply::write(&a.out, &mesh, behave_geom::ply::PlyFormat::BinaryLittleEndian)?;
-    println!("{} of {} query points near a predicted surface -> {}", mesh.vertices.len(), a.points, a.out.display());
+    println!(
+        "{} of {} query points near a predicted surface -> {}",
+        mesh.vertices.len(),
+        a.points,
+        a.out.display()
+    );
     Ok(())
 }
 
 fn part_colour(part: usize) -> [u8; 3] {
     const PALETTE: [[u8; 3]; 14] = [
-        [230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200], [245, 130, 48], [145, 30, 180], [70, 240, 240],
-        [240, 50, 230], [210, 245, 60], [250, 190, 212], [0, 128, 128], [220, 190, 255], [170, 110, 40], [128, 0, 0],
+        [230, 25, 75],
+        [60, 180, 75],
+        [255, 225, 25],
+        [0, 130, 200],
+        [245, 130, 48],
+        [145, 30, 180],
+        [70, 240, 240],
+        [240, 50, 230],
+        [210, 245, 60],
+        [250, 190, 212],
+        [0, 128, 128],
+        [220, 190, 255],
+        [170, 110, 40],
+        [128, 0, 0],
     ];
     PALETTE[part % 14]
 }

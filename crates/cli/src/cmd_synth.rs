@@ -51,7 +51,9 @@ pub struct SynthArgs {
 }
 
 fn parse_resolution(s: &str) -> anyhow::Result<(u32, u32)> {
-    let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--resolution `{s}`: expected WxH, e.g. 640x480"))?;
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--resolution `{s}`: expected WxH, e.g. 640x480"))?;
     let w: u32 = w.trim().parse().with_context(|| format!("--resolution `{s}`: bad width"))?;
     let h: u32 = h.trim().parse().with_context(|| format!("--resolution `{s}`: bad height"))?;
     Ok((w, h))
@@ -78,9 +80,19 @@ pub fn run_synth(args: SynthArgs) -> anyhow::Result<()> {
         width,
         height,
         seed: args.seed,
-        objects: args.objects.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        objects: args
+            .objects
+            .iter()
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
         subjects: args.subjects.iter().map(|s| parse_subject(s)).collect::<anyhow::Result<_>>()?,
-        actions: args.actions.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        actions: args
+            .actions
+            .iter()
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
         sensor: if args.clean { SensorOptions::clean() } else { SensorOptions::realistic() },
         distortion: args.distortion,
         force: args.force,
@@ -88,7 +100,8 @@ pub fn run_synth(args: SynthArgs) -> anyhow::Result<()> {
         contacts: true,
     };
     let t0 = std::time::Instant::now();
-    let s = behave_synth::generate(&cfg, &args.out).with_context(|| format!("synth into {}", args.out.display()))?;
+    let s = behave_synth::generate(&cfg, &args.out)
+        .with_context(|| format!("synth into {}", args.out.display()))?;
     let secs = t0.elapsed().as_secs_f64();
     println!(
         "wrote {} sequences to {}: {} frames written, {} skipped (already there), {:.1} MB, {:.1} s",

@@ -37,6 +37,19 @@ impl Report {
             "Overall medians: SMPL v2v {:.2} cm, object v2v {:.2} cm (aligned).\n",
             overall.smpl_v2v_cm.aligned.median, overall.obj_v2v_cm.aligned.median
         ));
+        if let Some(c) = &overall.contact {
+            s.push_str(&format!(
+                "Contacts (2 cm matching, {} predicted / {} true points): precision {:.3}, recall {:.3}, F1 {:.3}.\n",
+                c.predicted, c.truth, c.precision, c.recall, c.f1
+            ));
+        }
+        if let Some(a) = &overall.accel_cm {
+            let obj = a.obj.map(|o| format!("{o:.3}")).unwrap_or_else(|| "n/a".into());
+            s.push_str(&format!(
+                "Acceleration error ({} interior frames): SMPL {:.3} cm, object {obj} cm.\n",
+                a.frames, a.smpl
+            ));
+        }
         for r in self.per_frame.iter().filter(|r| r.status == "failed") {
             s.push_str(&format!("- failed {}/{}: {}\n", r.sequence, r.frame, r.reason.as_deref().unwrap_or("")));
         }

@@ -130,7 +130,7 @@ fn missing_and_broken_predictions_are_reported_per_frame() {
     assert_eq!(st, ["ok", "missing", "failed", "failed"]);
     let reason = |i: usize| r.per_frame[i].reason.clone().unwrap_or_default();
     assert!(reason(2).contains("vertex counts differ"), "{}", reason(2));
-    assert!(reason(3).contains("not finite"), "{}", reason(3));
+    assert!(reason(3).contains("finite") && reason(3).contains("vertex 5"), "{}", reason(3));
     assert!(r.markdown().contains("1 missing, 2 failed"));
     // Nothing predicted at all: zero evaluated, every frame missing.
     let empty = fx._dir.path().join("empty");

@@ -16,7 +16,7 @@ pub const LIMIT_MARGIN: f64 = 0.25;
 pub const COV_RIDGE: f64 = 1e-3;
 
 /// The committed learned table (`assets/pose_prior.json`), when built.
-const LEARNED: Option<&str> = None;
+const LEARNED: Option<&str> = Some(include_str!("../assets/pose_prior.json"));
 
 /// A Gaussian pose prior with joint limits over `dim = 3(J−1)` pose components.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

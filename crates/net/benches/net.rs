@@ -11,10 +11,24 @@ use burn::prelude::*;
 
 fn synthetic_sample(n: usize) -> TrainingSample {
     // A person-sized column of points and a box beside it; targets are arbitrary but well formed.
-    let human: Vec<[f32; 3]> =
-        (0..6000).map(|i| { let t = i as f32 / 6000.0; [0.2 * (t * 90.0).sin(), -0.9 + 1.8 * t, 2.2 + 0.2 * (t * 90.0).cos()] }).collect();
-    let object: Vec<[f32; 3]> = (0..2000).map(|i| { let t = i as f32 / 2000.0; [0.5 + 0.3 * t, 0.2 * (t * 40.0).sin(), 2.0] }).collect();
-    let points: Vec<[f32; 3]> = (0..n).map(|i| { let t = i as f32 / n as f32; [(t * 17.0).sin() * 0.8, (t * 13.0).cos() * 0.9, 2.2 + (t * 7.0).sin() * 0.5] }).collect();
+    let human: Vec<[f32; 3]> = (0..6000)
+        .map(|i| {
+            let t = i as f32 / 6000.0;
+            [0.2 * (t * 90.0).sin(), -0.9 + 1.8 * t, 2.2 + 0.2 * (t * 90.0).cos()]
+        })
+        .collect();
+    let object: Vec<[f32; 3]> = (0..2000)
+        .map(|i| {
+            let t = i as f32 / 2000.0;
+            [0.5 + 0.3 * t, 0.2 * (t * 40.0).sin(), 2.0]
+        })
+        .collect();
+    let points: Vec<[f32; 3]> = (0..n)
+        .map(|i| {
+            let t = i as f32 / n as f32;
+            [(t * 17.0).sin() * 0.8, (t * 13.0).cos() * 0.9, 2.2 + (t * 7.0).sin() * 0.5]
+        })
+        .collect();
     TrainingSample {
         human_cloud: human,
         object_cloud: object,

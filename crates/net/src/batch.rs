@@ -1,8 +1,8 @@
 //! Turning training samples into tensors.
 
 use burn::prelude::*;
-use rand::seq::index::sample as sample_indices;
 use rand::SeedableRng;
+use rand::seq::index::sample as sample_indices;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::Result;

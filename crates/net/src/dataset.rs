@@ -17,7 +17,9 @@ use behave_pyio::NdArray;
 use rayon::prelude::*;
 
 use crate::error::{NetError, Result};
-use crate::targets::{GroundTruth, QuerySpec, TrainingSample, canonical_axes, make_sample, posed_axes};
+use crate::targets::{
+    GroundTruth, QuerySpec, TrainingSample, canonical_axes, make_sample, posed_axes,
+};
 
 /// A frame that could not be turned into a sample, with the reason.
 #[derive(Debug, Clone)]
@@ -66,7 +68,10 @@ pub fn load_samples(
                 })
             };
             tick();
-            r.map_err(|e| FrameFailure { frame: format!("{}/{}", seq.name, frame.name), error: e.to_string() })
+            r.map_err(|e| FrameFailure {
+                frame: format!("{}/{}", seq.name, frame.name),
+                error: e.to_string(),
+            })
         })
         .collect();
     let mut ok = Vec::new();
@@ -93,7 +98,8 @@ fn build(
 ) -> Result<TrainingSample> {
     let de = |e: behave_data::DataError| NetError::Data(e.to_string());
     let params = params_for_body(body, &frame.person_fit().map_err(de)?);
-    let posed = body.forward(&params).map_err(|e| NetError::Data(format!("cannot pose the body: {e}")))?;
+    let posed =
+        body.forward(&params).map_err(|e| NetError::Data(format!("cannot pose the body: {e}")))?;
     let body_mesh = body.mesh(&posed);
     let template = capture.template(seq.object()).map_err(de)?;
     let pose = frame.object_fit().map_err(de)?;
@@ -112,7 +118,11 @@ fn build(
 }
 
 /// The frame's fused clouds: the release's `person.ply` / `<cat>.ply` when present, else lifted.
-fn clouds(capture: &Capture, seq: &Sequence, frame: &Frame) -> Result<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
+fn clouds(
+    capture: &Capture,
+    seq: &Sequence,
+    frame: &Frame,
+) -> Result<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
     let folder = frame.object_folder();
     let (pp, op) = (frame.paths.person_cloud(), frame.paths.object_cloud(&folder));
     if pp.exists() && op.exists() {
@@ -121,7 +131,8 @@ fn clouds(capture: &Capture, seq: &Sequence, frame: &Frame) -> Result<(Vec<[f32;
         return Ok((h.vertices, o.vertices));
     }
     let de = |e: behave_data::DataError| NetError::Data(e.to_string());
-    let cams: Vec<LiftCamera> = seq.calibration().map_err(de)?.iter().map(LiftCamera::new).collect();
+    let cams: Vec<LiftCamera> =
+        seq.calibration().map_err(de)?.iter().map(LiftCamera::new).collect();
     let opts = behave_data::batch::lift_options_for(capture, seq, &LiftOptions::default());
     let lifted = lift_frame(frame, &cams, &opts).map_err(de)?;
     Ok((lifted.person.points, lifted.object.points))
@@ -135,8 +146,14 @@ fn write_cache(path: &Path, s: &TrainingSample) -> Result<()> {
     let e = |x: behave_pyio::Error| NetError::Io { path: path.to_path_buf(), msg: x.to_string() };
     let n = s.points.len();
     let arrays = [
-        ("human_cloud", NdArray::from_f32(&[s.human_cloud.len(), 3], flat3(&s.human_cloud)).map_err(e)?),
-        ("object_cloud", NdArray::from_f32(&[s.object_cloud.len(), 3], flat3(&s.object_cloud)).map_err(e)?),
+        (
+            "human_cloud",
+            NdArray::from_f32(&[s.human_cloud.len(), 3], flat3(&s.human_cloud)).map_err(e)?,
+        ),
+        (
+            "object_cloud",
+            NdArray::from_f32(&[s.object_cloud.len(), 3], flat3(&s.object_cloud)).map_err(e)?,
+        ),
         ("points", NdArray::from_f32(&[n, 3], flat3(&s.points)).map_err(e)?),
         ("dist_human", NdArray::from_f32(&[n], s.dist_human.clone()).map_err(e)?),
         ("dist_object", NdArray::from_f32(&[n], s.dist_object.clone()).map_err(e)?),
@@ -159,12 +176,21 @@ fn read_cache(path: &Path) -> Result<TrainingSample> {
     let points = tri(f32s(take("points")?, "points")?);
     let dist_human = f32s(take("dist_human")?, "dist_human")?;
     let dist_object = f32s(take("dist_object")?, "dist_object")?;
-    let parts: Vec<u8> =
-        take("parts")?.to_i64().map_err(|x| e(x.to_string()))?.iter().map(|&p| p.clamp(0, 255) as u8).collect();
+    let parts: Vec<u8> = take("parts")?
+        .to_i64()
+        .map_err(|x| e(x.to_string()))?
+        .iter()
+        .map(|&p| p.clamp(0, 255) as u8)
+        .collect();
     let correspondence = tri(f32s(take("correspondence")?, "correspondence")?);
     let o = f32s(take("orientation")?, "orientation")?;
     let n = points.len();
-    if dist_human.len() != n || dist_object.len() != n || parts.len() != n || correspondence.len() != n || o.len() != 9 {
+    if dist_human.len() != n
+        || dist_object.len() != n
+        || parts.len() != n
+        || correspondence.len() != n
+        || o.len() != 9
+    {
         return Err(e("array lengths disagree".into()));
     }
     Ok(TrainingSample {

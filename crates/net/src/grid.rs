@@ -139,7 +139,11 @@ mod tests {
             for i in 0..3 {
                 let p = &pts[i * 3..i * 3 + 3];
                 let want = coef[c][0] * p[0] + coef[c][1] * p[1] + coef[c][2] * p[2] + coef[c][3];
-                assert!((out[c * 4 + i] - want).abs() < 1e-5, "c{c} i{i}: {} vs {want}", out[c * 4 + i]);
+                assert!(
+                    (out[c * 4 + i] - want).abs() < 1e-5,
+                    "c{c} i{i}: {} vs {want}",
+                    out[c * 4 + i]
+                );
             }
             assert_eq!(out[c * 4 + 3], 0.0, "outside the grid reads zero");
         }
@@ -149,11 +153,16 @@ mod tests {
     fn gradients_match_finite_differences() {
         let device = Device::flex().autodiff();
         let r = [4usize, 5, 3];
-        let vals: Vec<f32> = (0..r[0] * r[1] * r[2]).map(|i| ((i * 37 % 11) as f32 * 0.3).sin()).collect();
-        let feat = Tensor::<5>::from_data(TensorData::new(vals.clone(), [1, 1, r[0], r[1], r[2]]), &device)
-            .require_grad();
+        let vals: Vec<f32> =
+            (0..r[0] * r[1] * r[2]).map(|i| ((i * 37 % 11) as f32 * 0.3).sin()).collect();
+        let feat = Tensor::<5>::from_data(
+            TensorData::new(vals.clone(), [1, 1, r[0], r[1], r[2]]),
+            &device,
+        )
+        .require_grad();
         let p0 = vec![0.13f32, -0.41, 0.27];
-        let pts = Tensor::<3>::from_data(TensorData::new(p0.clone(), [1, 1, 3]), &device).require_grad();
+        let pts =
+            Tensor::<3>::from_data(TensorData::new(p0.clone(), [1, 1, 3]), &device).require_grad();
         let out = trilinear(feat.clone(), pts.clone()).sum();
         let grads = out.backward();
         let gp: Vec<f32> = pts.grad(&grads).unwrap().to_data().try_to_vec::<f32>().unwrap();
@@ -161,7 +170,10 @@ mod tests {
         // Finite differences on a plain device.
         let plain = Device::flex();
         let eval = |p: &[f32], v: &[f32]| -> f32 {
-            let f = Tensor::<5>::from_data(TensorData::new(v.to_vec(), [1, 1, r[0], r[1], r[2]]), &plain);
+            let f = Tensor::<5>::from_data(
+                TensorData::new(v.to_vec(), [1, 1, r[0], r[1], r[2]]),
+                &plain,
+            );
             let q = Tensor::<3>::from_data(TensorData::new(p.to_vec(), [1, 1, 3]), &plain);
             trilinear(f, q).into_scalar::<f32>()
         };

@@ -5,8 +5,8 @@
 //! its body part, its correspondence on the canonical body, and the object's orientation.
 //! Runs on burn 0.22 with the pure-Rust `flex` CPU backend by default.
 
-pub mod grid;
 pub mod config;
+pub mod grid;
 pub mod model;
 
 pub use config::NetConfig;

@@ -32,7 +32,13 @@ pub struct LossWeights {
 
 impl Default for LossWeights {
     fn default() -> Self {
-        LossWeights { distance: 1.0, parts: 0.1, correspondence: 10.0, orientation: 1000.0, orientation_mask: 0.05 }
+        LossWeights {
+            distance: 1.0,
+            parts: 0.1,
+            correspondence: 10.0,
+            orientation: 1000.0,
+            orientation_mask: 0.05,
+        }
     }
 }
 
@@ -67,10 +73,16 @@ pub struct LossValues {
 }
 
 /// The weighted total loss (a scalar tensor) and its per-term values.
-pub fn loss(out: &NetOutput, t: &BatchTargets, w: &LossWeights, clamp: f32) -> (Tensor<1>, LossValues) {
+pub fn loss(
+    out: &NetOutput,
+    t: &BatchTargets,
+    w: &LossWeights,
+    clamp: f32,
+) -> (Tensor<1>, LossValues) {
     let [b, _n] = out.dist_human.dims();
     let bf = b as f32;
-    let dist = |p: Tensor<2>, g: Tensor<2>| p.clamp(0.0, clamp).sub(g.clamp(0.0, clamp)).abs().sum();
+    let dist =
+        |p: Tensor<2>, g: Tensor<2>| p.clamp(0.0, clamp).sub(g.clamp(0.0, clamp)).abs().sum();
     let d = dist(out.dist_human.clone(), t.dist_human.clone())
         .add(dist(out.dist_object.clone(), t.dist_object.clone()))
         .div_scalar(bf)

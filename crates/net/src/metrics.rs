@@ -29,7 +29,8 @@ pub struct ValMetrics {
 /// Runs the predictor on each sample's query points and compares with the targets.
 pub fn evaluate(predictor: &Predictor, samples: &[TrainingSample]) -> crate::Result<ValMetrics> {
     let p = predictor.config().num_parts;
-    let (mut dh, mut nh, mut dob, mut no, mut acc, mut corr, mut orient) = (0.0, 0usize, 0.0, 0usize, 0usize, 0.0, 0.0);
+    let (mut dh, mut nh, mut dob, mut no, mut acc, mut corr, mut orient) =
+        (0.0, 0usize, 0.0, 0usize, 0usize, 0.0, 0.0);
     for s in samples {
         let input = predictor.input(&s.human_cloud, &s.object_cloud)?;
         let pred: Predictions = predictor.predict(&input, &s.points);
@@ -40,7 +41,8 @@ pub fn evaluate(predictor: &Predictor, samples: &[TrainingSample]) -> crate::Res
                 acc += usize::from(pred.part(i, p) == s.parts[i] as usize);
                 let c = pred.correspondence[i];
                 let t = s.correspondence[i];
-                corr += ((c[0] - t[0]).powi(2) + (c[1] - t[1]).powi(2) + (c[2] - t[2]).powi(2)).sqrt() as f64;
+                corr += ((c[0] - t[0]).powi(2) + (c[1] - t[1]).powi(2) + (c[2] - t[2]).powi(2))
+                    .sqrt() as f64;
             }
             if s.dist_object[i] < NEAR_SURFACE {
                 dob += (pred.dist_object[i] - s.dist_object[i]).abs() as f64;
@@ -48,8 +50,11 @@ pub fn evaluate(predictor: &Predictor, samples: &[TrainingSample]) -> crate::Res
             }
         }
         let mean = Predictor::mean_orientation(&pred, 0.02).unwrap_or([0.0; 9]);
-        let proj = |a: &[f32; 9]| behave_geom::rotation::project_to_so3(&Matrix3::from_fn(|r, c| a[r * 3 + c] as f64));
-        orient += behave_geom::rotation::angle_between(&proj(&mean), &proj(&s.orientation)).to_degrees();
+        let proj = |a: &[f32; 9]| {
+            behave_geom::rotation::project_to_so3(&Matrix3::from_fn(|r, c| a[r * 3 + c] as f64))
+        };
+        orient +=
+            behave_geom::rotation::angle_between(&proj(&mean), &proj(&s.orientation)).to_degrees();
     }
     let n = samples.len().max(1) as f64;
     Ok(ValMetrics {

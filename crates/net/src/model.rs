@@ -21,7 +21,9 @@ impl Stage {
     fn new(cin: usize, cout: usize, stride: usize, device: &Device) -> Self {
         let pad = PaddingConfig3d::Explicit(1, 1, 1);
         Stage {
-            conv_a: Conv3dConfig::new([cin, cout], [3, 3, 3]).with_padding(pad.clone()).init(device),
+            conv_a: Conv3dConfig::new([cin, cout], [3, 3, 3])
+                .with_padding(pad.clone())
+                .init(device),
             conv_b: Conv3dConfig::new([cout, cout], [3, 3, 3])
                 .with_padding(pad)
                 .with_stride([stride; 3])
@@ -135,12 +137,20 @@ impl HoiNet {
         let [b, n, _] = points.dims();
         let device = points.device();
         let d = self.displacement;
-        let offsets: [[f32; 3]; 7] =
-            [[0.0, 0.0, 0.0], [-d, 0.0, 0.0], [d, 0.0, 0.0], [0.0, -d, 0.0], [0.0, d, 0.0], [0.0, 0.0, -d], [0.0, 0.0, d]];
+        let offsets: [[f32; 3]; 7] = [
+            [0.0, 0.0, 0.0],
+            [-d, 0.0, 0.0],
+            [d, 0.0, 0.0],
+            [0.0, -d, 0.0],
+            [0.0, d, 0.0],
+            [0.0, 0.0, -d],
+            [0.0, 0.0, d],
+        ];
         let shifted: Vec<Tensor<3>> = offsets
             .iter()
             .map(|o| {
-                let o = Tensor::<1>::from_data(TensorData::new(o.to_vec(), [3]), &device).reshape([1, 1, 3]);
+                let o = Tensor::<1>::from_data(TensorData::new(o.to_vec(), [3]), &device)
+                    .reshape([1, 1, 3]);
                 points.clone().add(o)
             })
             .collect();

@@ -86,7 +86,9 @@ pub fn make_sample(
         )));
     }
     if spec.sigmas.len() != spec.ratios.len() || spec.sigmas.is_empty() {
-        return Err(NetError::Data("query spec: sigmas and ratios must have the same length".into()));
+        return Err(NetError::Data(
+            "query spec: sigmas and ratios must have the same length".into(),
+        ));
     }
     let union = union_mesh(gt.body, gt.object);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -161,10 +163,13 @@ pub fn canonical_axes(vertices: &[[f32; 3]]) -> Matrix3<f64> {
     let eig = (cov / n).symmetric_eigen();
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let mut axes: Vec<Vector3<f64>> = order.iter().map(|&i| eig.eigenvectors.column(i).into()).collect();
+    let mut axes: Vec<Vector3<f64>> =
+        order.iter().map(|&i| eig.eigenvectors.column(i).into()).collect();
     for axis in axes.iter_mut().take(2) {
-        let skew: f64 = vertices.iter().map(|v| (to_v(v) - mean).dot(axis).powi(3)).sum::<f64>() / n;
-        let scale = vertices.iter().map(|v| (to_v(v) - mean).dot(axis).abs().powi(3)).sum::<f64>() / n;
+        let skew: f64 =
+            vertices.iter().map(|v| (to_v(v) - mean).dot(axis).powi(3)).sum::<f64>() / n;
+        let scale =
+            vertices.iter().map(|v| (to_v(v) - mean).dot(axis).abs().powi(3)).sum::<f64>() / n;
         let flip = if skew.abs() > 1e-6 * scale.max(1e-30) {
             skew < 0.0
         } else {

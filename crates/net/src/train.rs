@@ -109,24 +109,34 @@ pub fn train(
     let (mut net, mut state) = if resume && state_path.exists() {
         let bytes = std::fs::read(&state_path)
             .map_err(|e| NetError::Io { path: state_path.clone(), msg: e.to_string() })?;
-        let state: TrainState = serde_json::from_slice(&bytes)
-            .map_err(|e| NetError::Io { path: state_path.clone(), msg: format!("bad train state: {e}") })?;
+        let state: TrainState = serde_json::from_slice(&bytes).map_err(|e| NetError::Io {
+            path: state_path.clone(),
+            msg: format!("bad train state: {e}"),
+        })?;
         if state.config.net != cfg.net {
             return Err(NetError::Weights {
                 path: state_path,
-                msg: format!("run was trained with configuration `{}`, not `{}`", state.config.net.name, cfg.net.name),
+                msg: format!(
+                    "run was trained with configuration `{}`, not `{}`",
+                    state.config.net.name, cfg.net.name
+                ),
             });
         }
         let (net, _) = weights::load(&model_path, Some(&cfg.net), &device)?;
         (net, state)
     } else {
-        (HoiNet::new(&cfg.net, &device), TrainState { config: cfg.clone(), epochs_done: 0, log: vec![] })
+        (
+            HoiNet::new(&cfg.net, &device),
+            TrainState { config: cfg.clone(), epochs_done: 0, log: vec![] },
+        )
     };
     let mut optim = AdamConfig::new().init();
     for epoch in state.epochs_done + 1..=cfg.epochs {
         let started = std::time::Instant::now();
         let mut order: Vec<usize> = (0..train_set.len()).collect();
-        order.shuffle(&mut ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9)));
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(
+            cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9),
+        ));
         let mut sum = 0.0f64;
         let mut steps = 0usize;
         for (step, chunk) in order.chunks(cfg.batch_size.max(1)).enumerate() {
@@ -136,12 +146,19 @@ pub fn train(
                 .enumerate()
                 .map(|(k, &i)| {
                     let mut s = train_set[i].clone();
-                    augment(&mut s, cfg.max_rotation, cfg.dropout, cfg.noise, seed.wrapping_add(k as u64));
+                    augment(
+                        &mut s,
+                        cfg.max_rotation,
+                        cfg.dropout,
+                        cfg.noise,
+                        seed.wrapping_add(k as u64),
+                    );
                     s
                 })
                 .collect();
             let refs: Vec<&TrainingSample> = augmented.iter().collect();
-            let batch = make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &device)?;
+            let batch =
+                make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &device)?;
             let out = net.forward(batch.voxels, batch.points);
             let (total, values) = loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp);
             let grads = GradientsParams::from_grads(total.backward(), &net);
@@ -164,7 +181,11 @@ pub fn train(
 }
 
 /// Mean loss over `val_set` in inference mode (BatchNorm running statistics), `None` when empty.
-pub fn validate(net: &HoiNet, val_set: &[TrainingSample], cfg: &TrainConfig) -> Result<Option<f32>> {
+pub fn validate(
+    net: &HoiNet,
+    val_set: &[TrainingSample],
+    cfg: &TrainConfig,
+) -> Result<Option<f32>> {
     if val_set.is_empty() {
         return Ok(None);
     }
@@ -172,7 +193,13 @@ pub fn validate(net: &HoiNet, val_set: &[TrainingSample], cfg: &TrainConfig) -> 
     let eval_net = net.valid();
     let mut sum = 0.0f64;
     for (i, s) in val_set.iter().enumerate() {
-        let batch = make_batch(&[s], cfg.net.resolution, cfg.points_per_sample, cfg.seed ^ i as u64, &device)?;
+        let batch = make_batch(
+            &[s],
+            cfg.net.resolution,
+            cfg.points_per_sample,
+            cfg.seed ^ i as u64,
+            &device,
+        )?;
         let out = eval_net.forward(batch.voxels, batch.points);
         sum += loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp).1.total as f64;
     }

@@ -48,7 +48,11 @@ pub fn read_config(path: &Path) -> Result<NetConfig> {
 }
 
 /// Loads a network from `path`; `expected`, when given, must match the stored configuration.
-pub fn load(path: &Path, expected: Option<&NetConfig>, device: &Device) -> Result<(HoiNet, NetConfig)> {
+pub fn load(
+    path: &Path,
+    expected: Option<&NetConfig>,
+    device: &Device,
+) -> Result<(HoiNet, NetConfig)> {
     let config = read_config(path)?;
     if let Some(want) = expected {
         if want != &config {
@@ -63,16 +67,23 @@ pub fn load(path: &Path, expected: Option<&NetConfig>, device: &Device) -> Resul
     }
     let bytes = std::fs::read(path)
         .map_err(|e| NetError::Weights { path: path.to_path_buf(), msg: e.to_string() })?;
-    let net = from_bytes(bytes, &config, device).map_err(|msg| NetError::Weights { path: path.to_path_buf(), msg })?;
+    let net = from_bytes(bytes, &config, device)
+        .map_err(|msg| NetError::Weights { path: path.to_path_buf(), msg })?;
     Ok((net, config))
 }
 
 /// Builds a network of `config` and fills it from burnpack bytes; every tensor must be present
 /// with the right shape.
-pub fn from_bytes(bytes: Vec<u8>, config: &NetConfig, device: &Device) -> std::result::Result<HoiNet, String> {
+pub fn from_bytes(
+    bytes: Vec<u8>,
+    config: &NetConfig,
+    device: &Device,
+) -> std::result::Result<HoiNet, String> {
     let mut net = HoiNet::new(config, device);
     let mut store = BurnpackStore::from_bytes(Some(burn::tensor::Bytes::from_bytes_vec(bytes)));
-    let result = net.load_from(&mut store).map_err(|e| format!("not a weights file of this network: {e:?}"))?;
+    let result = net
+        .load_from(&mut store)
+        .map_err(|e| format!("not a weights file of this network: {e:?}"))?;
     if !result.errors.is_empty() || !result.missing.is_empty() {
         return Err(format!(
             "weights do not fit configuration `{}`: {} missing tensors, {} errors (first: {:?})",

@@ -17,7 +17,13 @@ fn frame() -> (TriMesh, Vec<u8>, Vec<[f32; 3]>, TriMesh) {
 fn sample(spec: &QuerySpec, seed: u64) -> TrainingSample {
     let (body, parts, canonical, object) = frame();
     let axes = posed_axes(&canonical_axes(&object.vertices), &Matrix3::identity());
-    let gt = GroundTruth { body: &body, body_parts: &parts, body_canonical: &canonical, object: &object, object_axes: axes };
+    let gt = GroundTruth {
+        body: &body,
+        body_parts: &parts,
+        body_canonical: &canonical,
+        object: &object,
+        object_axes: axes,
+    };
     let human = body.sample_surface(2000, 1).points;
     let obj = object.sample_surface(800, 2).points;
     make_sample(human, obj, &gt, spec, seed).unwrap()
@@ -40,8 +46,16 @@ fn targets_match_brute_force() {
         let p = s.points[i];
         let bh = brute(&body, p);
         let bo = brute(&object, p);
-        assert!(s.dist_human[i] <= bh + 1e-5 && bh - s.dist_human[i] < 0.01, "human {i}: {} vs {bh}", s.dist_human[i]);
-        assert!(s.dist_object[i] <= bo + 1e-5 && bo - s.dist_object[i] < 0.01, "object {i}: {} vs {bo}", s.dist_object[i]);
+        assert!(
+            s.dist_human[i] <= bh + 1e-5 && bh - s.dist_human[i] < 0.01,
+            "human {i}: {} vs {bh}",
+            s.dist_human[i]
+        );
+        assert!(
+            s.dist_object[i] <= bo + 1e-5 && bo - s.dist_object[i] < 0.01,
+            "object {i}: {} vs {bo}",
+            s.dist_object[i]
+        );
     }
     // Correspondence of a point on the sphere is the point itself minus the offset.
     let near: Vec<usize> = (0..300).filter(|&i| s.dist_human[i] < 0.002).collect();
@@ -74,7 +88,10 @@ fn orientation_convention_is_equivariant() {
     let b = canonical_axes(&rotated);
     let want = posed_axes(&a, &r);
     for k in 0..9 {
-        assert!((b[(k / 3, k % 3)] as f32 - want[k]).abs() < 1e-4, "axes of the rotated object = rotated axes");
+        assert!(
+            (b[(k / 3, k % 3)] as f32 - want[k]).abs() < 1e-4,
+            "axes of the rotated object = rotated axes"
+        );
     }
     let back = rotation_from_axes(&a, &want);
     assert!((back - r).norm() < 1e-6);
@@ -117,6 +134,8 @@ fn tiny_overfits_one_frame_and_reloads_identically() {
     let e = Predictor::load(&dir.path().join("model.bpk"), Some(&NetConfig::lite())).err().unwrap();
     assert!(e.to_string().contains("configuration"), "{e}");
     // Resuming a finished run does no more epochs and keeps the log.
-    let (_, state2) = behave_net::train(&train, &[], &cfg, dir.path(), true, |_, _, _| panic!("no step")).unwrap();
+    let (_, state2) =
+        behave_net::train(&train, &[], &cfg, dir.path(), true, |_, _, _| panic!("no step"))
+            .unwrap();
     assert_eq!(state2.log.len(), 80);
 }

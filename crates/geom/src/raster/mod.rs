@@ -156,19 +156,24 @@ pub fn render_into(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderB
         });
 }
 
-/// Resizes `out` to `w × h` and clears it to empty (in parallel).
+/// Resizes `out` to `w × h` and clears it to empty, writing every element once, in parallel.
 fn reset(out: &mut RenderBuffers, w: u32, h: u32) {
     let n = w as usize * h as usize;
     out.width = w;
     out.height = h;
-    out.depth.resize(n, f32::INFINITY);
-    out.instance.resize(n, u32::MAX);
-    out.face.resize(n, u32::MAX);
-    out.bary.resize(n, [0.0; 3]);
-    out.depth.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = f32::INFINITY);
-    out.instance.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = u32::MAX);
-    out.face.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = u32::MAX);
-    out.bary.par_iter_mut().with_min_len(1 << 14).for_each(|d| *d = [0.0; 3]);
+    refill(&mut out.depth, n, f32::INFINITY);
+    refill(&mut out.instance, n, u32::MAX);
+    refill(&mut out.face, n, u32::MAX);
+    refill(&mut out.bary, n, [0.0; 3]);
+}
+
+/// Sets `v` to `n` copies of `x`: overwrites the kept part and appends the rest in parallel
+/// (so fresh pages are also touched by all threads).
+fn refill<T: Copy + Send + Sync>(v: &mut Vec<T>, n: usize, x: T) {
+    v.truncate(n);
+    v.par_iter_mut().with_min_len(1 << 14).for_each(|e| *e = x);
+    let extra = n - v.len();
+    v.par_extend(rayon::iter::repeat_n(x, extra));
 }
 
 /// [`render`] after validating the scene: errors on an empty image, out-of-range face indices or

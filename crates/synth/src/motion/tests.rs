@@ -8,6 +8,12 @@ use crate::skeleton::Skeleton;
 use behave_body::Gender;
 
 fn check(obj: &str, action: &str, n: usize) {
+    if let Err(e) = std::panic::catch_unwind(|| check_inner(obj, action, n)) {
+        std::panic::resume_unwind(e);
+    }
+}
+
+fn check_inner(obj: &str, action: &str, n: usize) {
     let body = capsule_body(Gender::Male);
     let betas = subject_betas(2);
     let model = objects::build(obj).unwrap();
@@ -85,6 +91,17 @@ fn subject_shapes_are_distinct_and_stable() {
         assert_eq!(all[a], subject_betas(a as u32 + 1));
         for b in 0..a {
             assert!(all[a].iter().zip(&all[b]).map(|(x, y)| (x - y).abs()).sum::<f64>() > 0.5);
+        }
+    }
+}
+
+#[test]
+#[ignore = "survey of every object/action pair (slow); run with --ignored --nocapture"]
+fn survey_all_pairs() {
+    for o in objects::OBJECT_NAMES {
+        for a in actions_for(o) {
+            let r = std::panic::catch_unwind(|| check_inner(o, a, 90));
+            println!("SURVEY {o}/{a}: {}", if r.is_ok() { "ok" } else { "FAIL" });
         }
     }
 }

@@ -1,0 +1,71 @@
+//! Overlay rendering of a fixture frame: the body is drawn where it projects, the background
+//! elsewhere; plots of a report are valid PNGs.
+
+mod fixture;
+
+use behave_data::Capture;
+use behave_eval::render::render_frame;
+use behave_geom::nalgebra::Vector3;
+use behave_geom::{Camera, Rigid};
+use fixture::*;
+
+#[test]
+fn body_pixels_are_coloured_where_the_body_projects() {
+    let fx = Fixture::new();
+    let cap = Capture::open(&fx.root).unwrap();
+    let seq = cap.sequence(SEQ).unwrap();
+    let template = cap.template(OBJ).unwrap();
+    let frame = seq.frame(FRAMES[0]);
+    let img =
+        render_frame(&seq, &frame, &fx.body, Some(&template), &fx.sequences(), "fit02", "fit01", false).unwrap();
+    // k1 view plus the side view, one row.
+    assert_eq!((img.width(), img.height()), (2 * W, H));
+    let cam = Camera { intrinsics: intrinsics(), cam_to_world: Rigid::identity() };
+    let is_body = |p: &image::Rgb<u8>| p[2] as i32 > p[0] as i32 + 10;
+    let is_background = |p: &image::Rgb<u8>| p.0.iter().all(|&c| (c as i32 - 128).abs() < 12);
+    let (mut inside, mut coloured) = (0, 0);
+    for v in &fx.gt_body[0].vertices {
+        let q = Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+        if let Some([u, w]) = cam.project_world(&q) {
+            let (u, w) = (u.round() as i64, w.round() as i64);
+            if u >= 0 && w >= 0 && u < W as i64 && w < H as i64 {
+                inside += 1;
+                coloured += is_body(img.get_pixel(u as u32, w as u32)) as usize;
+            }
+        }
+    }
+    assert!(inside > 1000, "{inside} body vertices in view");
+    assert!(coloured as f64 > 0.9 * inside as f64, "{coloured} of {inside} body pixels coloured");
+    // The object is orange at its centre's projection; the corners show the grey colour image.
+    let c = fx.object_trans[0];
+    let [u, w] = cam.project_world(&Vector3::new(c[0], c[1], c[2])).unwrap();
+    let p = img.get_pixel(u.round() as u32, w.round() as u32);
+    assert!(p[0] as i32 > p[2] as i32 + 40, "object pixel {p:?}");
+    for (x, y) in [(0, 0), (W - 1, 0), (0, H - 1), (W - 1, H - 1)] {
+        assert!(is_background(img.get_pixel(x, y)), "corner {x},{y}: {:?}", img.get_pixel(x, y));
+    }
+    // The side view (second tile) shows the body somewhere on white.
+    let side_body = (W..2 * W).flat_map(|x| (0..H).map(move |y| (x, y))).filter(|&(x, y)| is_body(img.get_pixel(x, y))).count();
+    assert!(side_body > 50, "{side_body}");
+    // With ground truth: a second row.
+    let both = render_frame(&seq, &frame, &fx.body, Some(&template), &fx.sequences(), "fit02", "fit01", true).unwrap();
+    assert_eq!((both.width(), both.height()), (2 * W, 2 * H));
+    // A frame without prediction is an error, not a panic.
+    let empty = fx._dir.path().join("none");
+    assert!(render_frame(&seq, &frame, &fx.body, Some(&template), &empty, "x", "x", false).is_err());
+}
+
+#[test]
+fn plots_of_a_report_are_pngs() {
+    let fx = Fixture::new();
+    let mut cfg = behave_eval::EvalConfig::new(fx.sequences(), &fx.root, "fit02");
+    cfg.obj_fit = Some("fit01".into());
+    cfg.chamfer_samples = 200;
+    let r = behave_eval::evaluate(&cfg).unwrap();
+    let json = serde_json::to_string(&r).unwrap();
+    let back: behave_eval::Report = serde_json::from_str(&json).unwrap();
+    for png in [behave_eval::plot::frame_curves_png(&back), behave_eval::plot::object_bars_png(&back)] {
+        let img = image::load_from_memory(&png).unwrap().to_rgb8();
+        assert_eq!((img.width(), img.height()), (900, 360));
+    }
+}
