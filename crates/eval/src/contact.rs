@@ -63,7 +63,11 @@ impl ContactScore {
 }
 
 /// Scores predicted contact points against ground-truth ones with matching radius `radius` (m).
-pub fn score_points(pred: &[[f32; 3]], gt: &[[f32; 3]], radius: f32) -> Result<ContactScore, String> {
+pub fn score_points(
+    pred: &[[f32; 3]],
+    gt: &[[f32; 3]],
+    radius: f32,
+) -> Result<ContactScore, String> {
     let within = |queries: &[[f32; 3]], targets: &[[f32; 3]]| -> Result<usize, String> {
         if queries.is_empty() || targets.is_empty() {
             return Ok(0);
@@ -101,7 +105,11 @@ pub fn contact_points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
 
 /// Scores a frame when both contact files exist: `Ok(None)` when either is absent. The predicted
 /// points are mapped by `alignment` first.
-pub fn score_files(pred: &Path, gt: &Path, alignment: &Similarity) -> Result<Option<ContactScore>, String> {
+pub fn score_files(
+    pred: &Path,
+    gt: &Path,
+    alignment: &Similarity,
+) -> Result<Option<ContactScore>, String> {
     if !pred.is_file() || !gt.is_file() {
         return Ok(None);
     }

@@ -22,8 +22,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::contact::{ContactScore, pooled, score_files};
-pub use crate::load::{gt_meshes, pred_meshes, visibility_k1};
-use crate::metrics::{FrameErrors, FrameMeshes, Stats, accel_error_cm, align, frame_errors, transform};
+pub use crate::load::{SeqPrediction, gt_meshes, pred_meshes, visibility_k1};
+use crate::metrics::{
+    FrameErrors, FrameMeshes, Stats, accel_error_cm, align, frame_errors, transform,
+};
 
 /// Which frames share one alignment, and which frames count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -251,11 +253,16 @@ pub fn evaluate(cfg: &EvalConfig) -> Result<Report, EvalError> {
         ("all", _) | ("test" | "train", None) => capture.sequences.clone(),
         ("test", Some(s)) => s.test,
         ("train", Some(s)) => s.train,
-        (other, _) => return Err(EvalError::Config(format!("unknown split `{other}` (test, train, all)"))),
+        (other, _) => {
+            return Err(EvalError::Config(format!("unknown split `{other}` (test, train, all)")));
+        }
     };
     if let Some(only) = &cfg.sequences {
         if let Some(bad) = only.iter().find(|s| !capture.sequences.contains(s)) {
-            return Err(EvalError::Config(format!("sequence `{bad}` is not in {}", cfg.data.display())));
+            return Err(EvalError::Config(format!(
+                "sequence `{bad}` is not in {}",
+                cfg.data.display()
+            )));
         }
         seqs.retain(|s| only.contains(s));
     }
@@ -293,6 +300,7 @@ type Loaded = (FrameRecord, Option<(FrameMeshes, FrameMeshes)>);
 fn load_frame(
     cfg: &EvalConfig,
     seq: &Sequence,
+    npz: &Result<Option<SeqPrediction>, String>,
     f: &behave_data::Frame,
     body: &Body,
     template: Option<&ObjectTemplate>,
@@ -326,7 +334,15 @@ fn load_frame(
     let obj_fit = cfg.obj_fit.as_deref().unwrap_or(&cfg.fit);
     match pred_meshes(&dir, seq.object(), &cfg.fit, obj_fit, body, template) {
         Ok(Some(p)) => return (rec, Some((p, gt))),
-        Ok(None) => fail("missing", format!("no prediction in {}", dir.display())),
+        Ok(None) => match npz {
+            Ok(Some(fits)) => match fits.meshes(&f.name, body, template) {
+                Ok(Some(p)) => return (rec, Some((p, gt))),
+                Ok(None) => fail("missing", format!("no prediction in {} nor a row in its 30 fps files", dir.display())),
+                Err(e) => fail("failed", e),
+            },
+            Ok(None) => fail("missing", format!("no prediction in {}", dir.display())),
+            Err(e) => fail("failed", e.clone()),
+        },
         Err(e) => fail("failed", e),
     }
     (rec, None)
@@ -340,8 +356,10 @@ fn evaluate_sequence(
 ) -> (Vec<FrameRecord>, AccelSum) {
     let frames = seq.frame_list();
     let obj_fit = cfg.obj_fit.as_deref().unwrap_or(&cfg.fit);
+    let npz = SeqPrediction::read(&cfg.pred.join(&seq.name));
     // Load every frame's meshes (parallel); the records stay in frame order.
-    let loaded: Vec<Loaded> = frames.par_iter().map(|f| load_frame(cfg, seq, f, body, template)).collect();
+    let loaded: Vec<Loaded> =
+        frames.par_iter().map(|f| load_frame(cfg, seq, &npz, f, body, template)).collect();
     let window = match cfg.protocol {
         Protocol::Window(n) => n,
         _ => 1,
@@ -366,14 +384,22 @@ fn evaluate_sequence(
                         rec.errors = Some(e);
                         evaluated = true;
                         let dir = cfg.pred.join(&seq.name).join(&frame.name);
-                        if let Some(pc) = crate::load::pred_contact_path(&dir, seq.object(), obj_fit) {
+                        if let Some(pc) =
+                            crate::load::pred_contact_path(&dir, seq.object(), obj_fit)
+                        {
                             match score_files(&pc, &crate::load::gt_contact_path(frame), s) {
                                 Ok(c) => rec.contact = c,
                                 Err(e) => rec.contact_error = Some(e),
                             }
                         }
                         if window > 1 {
-                            run.push((FrameMeshes { body: transform(&p.body, s), object: transform(&p.object, s) }, g));
+                            run.push((
+                                FrameMeshes {
+                                    body: transform(&p.body, s),
+                                    object: transform(&p.object, s),
+                                },
+                                g,
+                            ));
                         }
                     }
                     Err(e) => {
@@ -402,8 +428,10 @@ fn run_accel(run: &[(FrameMeshes, &FrameMeshes)]) -> AccelSum {
     let verts = |f: fn(&FrameMeshes) -> &[[f32; 3]], pred: bool| -> Vec<&[[f32; 3]]> {
         run.iter().map(|(p, g)| if pred { f(p) } else { f(g) }).collect()
     };
-    let body = accel_error_cm(&verts(|m| &m.body.vertices, true), &verts(|m| &m.body.vertices, false));
-    let obj = accel_error_cm(&verts(|m| &m.object.vertices, true), &verts(|m| &m.object.vertices, false));
+    let body =
+        accel_error_cm(&verts(|m| &m.body.vertices, true), &verts(|m| &m.body.vertices, false));
+    let obj =
+        accel_error_cm(&verts(|m| &m.object.vertices, true), &verts(|m| &m.object.vertices, false));
     match body {
         Some(b) => AccelSum {
             smpl: b * interior as f64,
@@ -421,7 +449,11 @@ fn summary(records: &[&FrameRecord]) -> Summary {
     Summary { contact: pooled(&contacts), ..Summary::of(&errs) }
 }
 
-fn report(cfg: &EvalConfig, per_frame: Vec<FrameRecord>, accel: &BTreeMap<String, AccelSum>) -> Report {
+fn report(
+    cfg: &EvalConfig,
+    per_frame: Vec<FrameRecord>,
+    accel: &BTreeMap<String, AccelSum>,
+) -> Report {
     let ok: Vec<&FrameRecord> = per_frame.iter().filter(|r| r.errors.is_some()).collect();
     let mut by_seq: BTreeMap<String, Vec<&FrameRecord>> = BTreeMap::new();
     let mut by_obj: BTreeMap<String, Vec<&FrameRecord>> = BTreeMap::new();

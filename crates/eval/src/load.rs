@@ -23,19 +23,22 @@ pub fn visibility_k1(frame: &Frame) -> Option<f64> {
 }
 
 /// Ground-truth meshes of a dataset frame (`person/fit02`, `<cat>/fit01`; `.ply` preferred, else the `.pkl` posed).
-pub fn gt_meshes(f: &Frame, body: &Body, template: Option<&ObjectTemplate>) -> Result<FrameMeshes, String> {
+pub fn gt_meshes(
+    f: &Frame,
+    body: &Body,
+    template: Option<&ObjectTemplate>,
+) -> Result<FrameMeshes, String> {
     let dir = &f.paths.dir;
     let folder = f.object_folder();
-    let person = mesh_or_params(
-        &f.paths.person_fit_ply(),
-        &f.paths.person_fit_pkl(),
-        |p| person_from_pkl(p, body),
-    )?
-    .ok_or_else(|| format!("{}: no person_fit", dir.display()))?;
-    let object = mesh_or_params(&f.paths.object_fit_ply(&folder), &f.paths.object_fit_pkl(&folder), |p| {
-        object_from_pkl(p, template)
+    let person = mesh_or_params(&f.paths.person_fit_ply(), &f.paths.person_fit_pkl(), |p| {
+        person_from_pkl(p, body)
     })?
-    .ok_or_else(|| format!("{}: no object fit", dir.display()))?;
+    .ok_or_else(|| format!("{}: no person_fit", dir.display()))?;
+    let object =
+        mesh_or_params(&f.paths.object_fit_ply(&folder), &f.paths.object_fit_pkl(&folder), |p| {
+            object_from_pkl(p, template)
+        })?
+        .ok_or_else(|| format!("{}: no object fit", dir.display()))?;
     Ok(FrameMeshes { body: person, object })
 }
 
@@ -49,13 +52,17 @@ pub fn pred_meshes(
     template: Option<&ObjectTemplate>,
 ) -> Result<Option<FrameMeshes>, String> {
     let pdir = dir.join("person").join(fit);
-    let person = mesh_or_params(&pdir.join("person_fit.ply"), &pdir.join("person_fit.pkl"), |p| person_from_pkl(p, body))?;
+    let person = mesh_or_params(&pdir.join("person_fit.ply"), &pdir.join("person_fit.pkl"), |p| {
+        person_from_pkl(p, body)
+    })?;
     let mut obj = None;
     for folder in object_folder_candidates(object) {
         let odir = dir.join(&folder).join(obj_fit);
-        let m = mesh_or_params(&odir.join(format!("{folder}_fit.ply")), &odir.join(format!("{folder}_fit.pkl")), |p| {
-            object_from_pkl(p, template)
-        })?;
+        let m = mesh_or_params(
+            &odir.join(format!("{folder}_fit.ply")),
+            &odir.join(format!("{folder}_fit.pkl")),
+            |p| object_from_pkl(p, template),
+        )?;
         if m.is_some() {
             obj = m;
             break;
@@ -83,7 +90,10 @@ fn mesh_or_params(
         return Ok(None);
     };
     if let Some(i) = m.vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
-        return Err(format!("{}: vertex {i} is not finite", if ply.is_file() { ply } else { pkl }.display()));
+        return Err(format!(
+            "{}: vertex {i} is not finite",
+            if ply.is_file() { ply } else { pkl }.display()
+        ));
     }
     Ok(Some(m))
 }
@@ -111,4 +121,50 @@ pub fn pred_contact_path(dir: &Path, object: &str, obj_fit: &str) -> Option<std:
 /// The ground-truth contact file of a dataset frame (`<cat>/fit01/<cat>_fit_contact.npz`).
 pub fn gt_contact_path(f: &Frame) -> std::path::PathBuf {
     f.paths.object_contact_npz(&f.object_folder())
+}
+
+/// A sequence's predictions as 30 fps parameter files, `PRED/<seq>/smpl_fit_all.npz` and
+/// `PRED/<seq>/object_fit_all.npz` (BEHAVE's extended-release layout), keyed by `frame_times`.
+#[derive(Debug, Clone, Default)]
+pub struct SeqPrediction {
+    rows: std::collections::HashMap<String, (behave_body::BodyParams, behave_data::ObjectPose)>,
+}
+
+impl SeqPrediction {
+    /// Reads both files from `dir` (`PRED/<seq>`): `Ok(None)` when neither exists, an error
+    /// naming the file when one is missing or unreadable.
+    pub fn read(dir: &Path) -> Result<Option<SeqPrediction>, String> {
+        use behave_data::layout::{OBJECT_FIT_ALL, SMPL_FIT_ALL};
+        let (sp, op) = (dir.join(SMPL_FIT_ALL), dir.join(OBJECT_FIT_ALL));
+        match (sp.is_file(), op.is_file()) {
+            (false, false) => return Ok(None),
+            (true, false) => return Err(format!("{}: no {OBJECT_FIT_ALL} beside it", sp.display())),
+            (false, true) => return Err(format!("{}: no {SMPL_FIT_ALL} beside it", op.display())),
+            (true, true) => {}
+        }
+        let smpl = behave_data::fits::read_smpl_fit_all(&sp).map_err(|e| e.to_string())?;
+        let obj = behave_data::fits::read_object_fit_all(&op).map_err(|e| e.to_string())?;
+        let rows = behave_data::fits::align_by_frame_times(&smpl, &obj)
+            .into_iter()
+            .map(|a| (a.frame, (smpl.params[a.smpl_row].clone(), obj.poses[a.object_row])))
+            .collect();
+        Ok(Some(SeqPrediction { rows }))
+    }
+
+    /// The meshes of `frame`, `Ok(None)` when the files have no row for it.
+    pub fn meshes(
+        &self,
+        frame: &str,
+        body: &Body,
+        template: Option<&ObjectTemplate>,
+    ) -> Result<Option<FrameMeshes>, String> {
+        let Some((params, pose)) = self.rows.get(frame) else { return Ok(None) };
+        let posed = body.forward(&params_for_body(body, params)).map_err(|e| format!("smpl_fit_all {frame}: {e}"))?;
+        let t = template.ok_or_else(|| format!("object_fit_all {frame}: no object template to pose"))?;
+        let m = FrameMeshes { body: body.mesh(&posed), object: t.posed(pose) };
+        if m.body.vertices.iter().chain(&m.object.vertices).any(|v| !v.iter().all(|c| c.is_finite())) {
+            return Err(format!("{frame}: non-finite vertices from the 30 fps parameters"));
+        }
+        Ok(Some(m))
+    }
 }

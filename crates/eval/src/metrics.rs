@@ -48,7 +48,11 @@ fn f64s(v: &[[f32; 3]]) -> Vec<[f64; 3]> {
 /// Mean per-vertex distance between two vertex lists of equal length, cm.
 pub fn v2v_cm(pred: &[[f32; 3]], gt: &[[f32; 3]]) -> Result<f64, String> {
     if pred.len() != gt.len() {
-        return Err(format!("vertex counts differ: prediction {} vs ground truth {}", pred.len(), gt.len()));
+        return Err(format!(
+            "vertex counts differ: prediction {} vs ground truth {}",
+            pred.len(),
+            gt.len()
+        ));
     }
     if pred.is_empty() {
         return Err("no vertices".into());
@@ -185,9 +189,19 @@ pub fn contact_prf(pred: &[bool], gt: &[bool]) -> Result<(f64, f64, f64), String
     let tp = pred.iter().zip(gt).filter(|(p, g)| **p && **g).count() as f64;
     let np = pred.iter().filter(|p| **p).count() as f64;
     let ng = gt.iter().filter(|g| **g).count() as f64;
-    let precision = if np > 0.0 { tp / np } else if ng == 0.0 { 1.0 } else { 0.0 };
+    let precision = if np > 0.0 {
+        tp / np
+    } else if ng == 0.0 {
+        1.0
+    } else {
+        0.0
+    };
     let recall = if ng > 0.0 { tp / ng } else { 1.0 };
-    let f1 = if precision + recall > 0.0 { 2.0 * precision * recall / (precision + recall) } else { 0.0 };
+    let f1 = if precision + recall > 0.0 {
+        2.0 * precision * recall / (precision + recall)
+    } else {
+        0.0
+    };
     Ok((precision, recall, f1))
 }
 
@@ -212,7 +226,11 @@ impl Stats {
         v.sort_by(f64::total_cmp);
         let n = v.len() as f64;
         let mean = v.iter().sum::<f64>() / n;
-        let median = if v.len() % 2 == 1 { v[v.len() / 2] } else { 0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2]) };
+        let median = if v.len() % 2 == 1 {
+            v[v.len() / 2]
+        } else {
+            0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+        };
         let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
         Stats { mean, median, std }
     }

@@ -16,9 +16,18 @@ const GREY: Rgb<u8> = Rgb([215, 215, 215]);
 
 // 3×5 glyphs for "0123456789.-", one u16 per glyph, row-major bits from the top-left.
 const GLYPHS: [u16; 12] = [
-    0b111_101_101_101_111, 0b010_110_010_010_111, 0b111_001_111_100_111, 0b111_001_111_001_111,
-    0b101_101_111_001_001, 0b111_100_111_001_111, 0b111_100_111_101_111, 0b111_001_010_010_010,
-    0b111_101_111_101_111, 0b111_101_111_001_111, 0b000_000_000_000_010, 0b000_000_111_000_000,
+    0b111_101_101_101_111,
+    0b010_110_010_010_111,
+    0b111_001_111_100_111,
+    0b111_001_111_001_111,
+    0b101_101_111_001_001,
+    0b111_100_111_001_111,
+    0b111_100_111_101_111,
+    0b111_001_010_010_010,
+    0b111_101_111_101_111,
+    0b111_101_111_001_111,
+    0b000_000_000_000_010,
+    0b000_000_111_000_000,
 ];
 
 fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
@@ -104,7 +113,10 @@ pub fn frame_curves_png(report: &Report) -> Vec<u8> {
     let f = axes(&mut img, ymax);
     let n = errs.len().max(2) - 1;
     let px = |i: usize, v: f64| -> (i64, i64) {
-        (f.x0 + (f.x1 - f.x0) * i as i64 / n as i64, f.y1 - ((f.y1 - f.y0) as f64 * (v / f.ymax).min(1.0)) as i64)
+        (
+            f.x0 + (f.x1 - f.x0) * i as i64 / n as i64,
+            f.y1 - ((f.y1 - f.y0) as f64 * (v / f.ymax).min(1.0)) as i64,
+        )
     };
     for (get, colour) in series {
         let pts: Vec<(i64, i64)> = errs.iter().enumerate().map(|(i, e)| px(i, get(e))).collect();
@@ -133,7 +145,10 @@ pub fn object_bars_png(report: &Report) -> Vec<u8> {
     let f = axes(&mut img, ymax);
     let slot = (f.x1 - f.x0) / objs.len().max(1) as i64;
     for (k, (_, s)) in objs.iter().enumerate() {
-        for (j, (v, c)) in [(s.smpl_v2v_cm.aligned.mean, BLUE), (s.obj_v2v_cm.aligned.mean, ORANGE)].iter().enumerate() {
+        for (j, (v, c)) in [(s.smpl_v2v_cm.aligned.mean, BLUE), (s.obj_v2v_cm.aligned.mean, ORANGE)]
+            .iter()
+            .enumerate()
+        {
             let x = f.x0 + slot * k as i64 + slot / 6 + j as i64 * slot / 3;
             let top = f.y1 - ((f.y1 - f.y0) as f64 * (v / f.ymax).min(1.0)) as i64;
             for xx in x..x + slot / 3 {

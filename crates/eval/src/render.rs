@@ -18,7 +18,12 @@ const BODY: [f32; 3] = [70.0, 130.0, 230.0];
 const OBJECT: [f32; 3] = [245.0, 150.0, 40.0];
 
 /// Draws `meshes` over `background` (or white) as seen by `camera`, with `contacts` as red dots.
-pub fn overlay(camera: &Camera, background: Option<&RgbImage>, meshes: &FrameMeshes, contacts: &[[f32; 3]]) -> RgbImage {
+pub fn overlay(
+    camera: &Camera,
+    background: Option<&RgbImage>,
+    meshes: &FrameMeshes,
+    contacts: &[[f32; 3]],
+) -> RgbImage {
     let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
     let mut img = match background {
         Some(b) if b.width() == w && b.height() == h => b.clone(),
@@ -51,7 +56,9 @@ pub fn overlay(camera: &Camera, background: Option<&RgbImage>, meshes: &FrameMes
         }
     }
     for p in contacts {
-        if let Some([x, y]) = camera.project_world(&Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)) {
+        if let Some([x, y]) =
+            camera.project_world(&Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+        {
             for dy in -2i64..=2 {
                 for dx in -2i64..=2 {
                     let (xx, yy) = (x.round() as i64 + dx, y.round() as i64 + dy);
@@ -94,7 +101,11 @@ pub fn downscale_factor(width: u32) -> u32 {
 }
 
 /// A camera and image downscaled by an integer factor (pixel centres stay consistent).
-pub fn downscale(camera: &Camera, image: Option<&RgbImage>, factor: u32) -> (Camera, Option<RgbImage>) {
+pub fn downscale(
+    camera: &Camera,
+    image: Option<&RgbImage>,
+    factor: u32,
+) -> (Camera, Option<RgbImage>) {
     if factor <= 1 {
         return (camera.clone(), image.cloned());
     }
@@ -107,7 +118,9 @@ pub fn downscale(camera: &Camera, image: Option<&RgbImage>, factor: u32) -> (Cam
     i.fy /= f;
     i.cx = (i.cx + 0.5) / f - 0.5;
     i.cy = (i.cy + 0.5) / f - 0.5;
-    let img = image.map(|im| image::imageops::resize(im, i.width, i.height, image::imageops::FilterType::Triangle));
+    let img = image.map(|im| {
+        image::imageops::resize(im, i.width, i.height, image::imageops::FilterType::Triangle)
+    });
     (c, img)
 }
 
@@ -159,7 +172,9 @@ pub fn render_frame(
         let folder = frame.object_folder();
         let p = dir.join(&folder).join(obj_fit).join(format!("{folder}_fit_contact.npz"));
         behave_data::contacts::read_contacts(&p)
-            .map(|c| c.object_points.iter().zip(&c.label).filter(|(_, l)| **l).map(|(p, _)| *p).collect())
+            .map(|c| {
+                c.object_points.iter().zip(&c.label).filter(|(_, l)| **l).map(|(p, _)| *p).collect()
+            })
             .unwrap_or_default()
     };
     let gt = if with_gt { Some(crate::evaluate::gt_meshes(frame, body, template)?) } else { None };
@@ -170,7 +185,10 @@ pub fn render_frame(
     let mut tiles = Vec::new();
     for (meshes, cts) in &rows {
         for k in &calib {
-            let image = frame.color(k.kinect).ok().and_then(|c| RgbImage::from_raw(c.width, c.height, c.data));
+            let image = frame
+                .color(k.kinect)
+                .ok()
+                .and_then(|c| RgbImage::from_raw(c.width, c.height, c.data));
             let f = downscale_factor(k.camera.intrinsics.width);
             let (cam, img) = downscale(&k.camera, image.as_ref(), f);
             tiles.push(overlay(&cam, img.as_ref(), meshes, cts));

@@ -51,7 +51,12 @@ impl Report {
             ));
         }
         for r in self.per_frame.iter().filter(|r| r.status == "failed") {
-            s.push_str(&format!("- failed {}/{}: {}\n", r.sequence, r.frame, r.reason.as_deref().unwrap_or("")));
+            s.push_str(&format!(
+                "- failed {}/{}: {}\n",
+                r.sequence,
+                r.frame,
+                r.reason.as_deref().unwrap_or("")
+            ));
         }
         s
     }

@@ -71,7 +71,13 @@ fn object_translated_by_five_cm() {
     let fx = Fixture::new();
     let pred = fx._dir.path().join("pred");
     for (i, f) in FRAMES.iter().enumerate() {
-        write_prediction(&pred, f, "ours", &fx.gt_body[i], &translated(&fx.gt_object[i], [0.05, 0.0, 0.0]));
+        write_prediction(
+            &pred,
+            f,
+            "ours",
+            &fx.gt_body[i],
+            &translated(&fx.gt_object[i], [0.05, 0.0, 0.0]),
+        );
     }
     let r = evaluate(&config(&fx, &pred, "ours")).unwrap();
     assert_eq!(r.frames_evaluated, 4);
@@ -201,10 +207,12 @@ fn contacts_are_scored_by_two_cm_matching() {
     for (i, f) in FRAMES.iter().enumerate() {
         write_prediction(&pred, f, "ours", &fx.gt_body[i], &fx.gt_object[i]);
     }
-    let p = pred.join(SEQ).join(FRAMES[0]).join(folder).join("ours").join("toolbox_fit_contact.npz");
+    let p =
+        pred.join(SEQ).join(FRAMES[0]).join(folder).join("ours").join("toolbox_fit_contact.npz");
     write_contact_file(&p, &pred_pts);
     // Frame 1 has a prediction but no ground truth: not scored.
-    let p1 = pred.join(SEQ).join(FRAMES[1]).join(folder).join("ours").join("toolbox_fit_contact.npz");
+    let p1 =
+        pred.join(SEQ).join(FRAMES[1]).join(folder).join("ours").join("toolbox_fit_contact.npz");
     write_contact_file(&p1, &pred_pts);
     let r = evaluate(&config(&fx, &pred, "ours")).unwrap();
     let c = r.per_frame[0].contact.unwrap();

@@ -28,7 +28,11 @@ fn alignment_recovers_a_known_similarity() {
     let (found, smpl_only) = align(&[(&pred, &gt)]).unwrap();
     assert!(!smpl_only);
     let inv = s.inverse();
-    assert!((found.s - inv.s).abs() < 1e-6 && (found.r - inv.r).norm() < 1e-6 && (found.t - inv.t).norm() < 1e-5);
+    assert!(
+        (found.s - inv.s).abs() < 1e-6
+            && (found.r - inv.r).norm() < 1e-6
+            && (found.t - inv.t).norm() < 1e-5
+    );
 }
 
 #[test]
@@ -39,7 +43,10 @@ fn v2v_of_a_moved_copy_is_zero_aligned_and_exact_unaligned() {
     let (s, so) = align(&[(&pred, &gt)]).unwrap();
     let e = frame_errors(&pred, &gt, &s, so, 2000, 1).unwrap();
     assert!(e.smpl_v2v_aligned < 1e-3 && e.obj_v2v_aligned < 1e-3, "{e:?}");
-    assert!((e.smpl_v2v_unaligned - 5.0).abs() < 1e-3 && (e.obj_v2v_unaligned - 5.0).abs() < 1e-3, "{e:?}");
+    assert!(
+        (e.smpl_v2v_unaligned - 5.0).abs() < 1e-3 && (e.obj_v2v_unaligned - 5.0).abs() < 1e-3,
+        "{e:?}"
+    );
     // A random similarity: aligned is 0 again.
     let r = sim(0.8, [1.0, 0.3, -0.7], [0.1, 0.2, 0.3]);
     let pred = FrameMeshes { body: transform(&gt.body, &r), object: transform(&gt.object, &r) };
@@ -85,8 +92,14 @@ fn chamfer_of_offset_concentric_spheres_matches_analytic() {
 fn window_of_one_equals_per_frame_alignment() {
     let gt1 = frame([0.0; 3]);
     let gt2 = frame([0.1, 0.0, 0.0]);
-    let p1 = FrameMeshes { body: transform(&gt1.body, &sim(1.1, [0.1, 0.0, 0.0], [0.0; 3])), object: gt1.object.clone() };
-    let p2 = FrameMeshes { body: transform(&gt2.body, &sim(0.9, [0.0, 0.2, 0.0], [0.1; 3])), object: gt2.object.clone() };
+    let p1 = FrameMeshes {
+        body: transform(&gt1.body, &sim(1.1, [0.1, 0.0, 0.0], [0.0; 3])),
+        object: gt1.object.clone(),
+    };
+    let p2 = FrameMeshes {
+        body: transform(&gt2.body, &sim(0.9, [0.0, 0.2, 0.0], [0.1; 3])),
+        object: gt2.object.clone(),
+    };
     let per1 = align(&[(&p1, &gt1)]).unwrap().0;
     let win1 = align(&[(&p1, &gt1)][..1]).unwrap().0;
     assert_eq!(per1, win1);
@@ -113,7 +126,11 @@ fn contact_precision_recall_on_hand_made_labels() {
     let gt = [true, true, false, false, true];
     let pred = [true, false, true, false, true];
     let (p, r, f) = contact_prf(&pred, &gt).unwrap();
-    assert!((p - 2.0 / 3.0).abs() < 1e-12 && (r - 2.0 / 3.0).abs() < 1e-12 && (f - 2.0 / 3.0).abs() < 1e-12);
+    assert!(
+        (p - 2.0 / 3.0).abs() < 1e-12
+            && (r - 2.0 / 3.0).abs() < 1e-12
+            && (f - 2.0 / 3.0).abs() < 1e-12
+    );
     assert!(contact_prf(&pred[..3], &gt).is_err());
 }
 

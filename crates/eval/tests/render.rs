@@ -16,26 +16,55 @@ fn body_pixels_are_coloured_where_the_body_projects() {
     let seq = cap.sequence(SEQ).unwrap();
     let template = cap.template(OBJ).unwrap();
     let frame = seq.frame(FRAMES[0]);
-    let img =
-        render_frame(&seq, &frame, &fx.body, Some(&template), &fx.sequences(), "fit02", "fit01", false).unwrap();
+    let img = render_frame(
+        &seq,
+        &frame,
+        &fx.body,
+        Some(&template),
+        &fx.sequences(),
+        "fit02",
+        "fit01",
+        false,
+    )
+    .unwrap();
     // k1 view plus the side view, one row.
     assert_eq!((img.width(), img.height()), (2 * W, H));
     let cam = Camera { intrinsics: intrinsics(), cam_to_world: Rigid::identity() };
     let is_body = |p: &image::Rgb<u8>| p[2] as i32 > p[0] as i32 + 10;
     let is_background = |p: &image::Rgb<u8>| p.0.iter().all(|&c| (c as i32 - 128).abs() < 12);
-    let (mut inside, mut coloured) = (0, 0);
+    // Pixels hit by projected body vertices; "interior" ones have their 4 neighbours hit too
+    // (away from the silhouette and the sub-pixel fingers).
+    let mut hit = std::collections::HashSet::new();
     for v in &fx.gt_body[0].vertices {
         let q = Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64);
         if let Some([u, w]) = cam.project_world(&q) {
-            let (u, w) = (u.round() as i64, w.round() as i64);
-            if u >= 0 && w >= 0 && u < W as i64 && w < H as i64 {
-                inside += 1;
-                coloured += is_body(img.get_pixel(u as u32, w as u32)) as usize;
+            hit.insert((u.round() as i64, w.round() as i64));
+        }
+    }
+    let interior: Vec<_> = hit
+        .iter()
+        .filter(|&&(u, w)| {
+            [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().all(|(a, b)| hit.contains(&(u + a, w + b)))
+        })
+        .filter(|&&(u, w)| u >= 0 && w >= 0 && u < W as i64 && w < H as i64)
+        .collect();
+    let coloured =
+        interior.iter().filter(|&&&(u, w)| is_body(img.get_pixel(u as u32, w as u32))).count();
+    assert!(interior.len() > 200, "{} interior body pixels", interior.len());
+    assert!(
+        coloured as f64 > 0.97 * interior.len() as f64,
+        "{coloured} of {} body pixels coloured",
+        interior.len()
+    );
+    // Body colour only near the projection: no body-coloured pixel 2+ pixels from every vertex.
+    for x in 0..W as i64 {
+        for y in 0..H as i64 {
+            if is_body(img.get_pixel(x as u32, y as u32)) {
+                let near = (-2..=2).any(|a| (-2..=2).any(|b| hit.contains(&(x + a, y + b))));
+                assert!(near, "body colour at {x},{y} away from the body");
             }
         }
     }
-    assert!(inside > 1000, "{inside} body vertices in view");
-    assert!(coloured as f64 > 0.9 * inside as f64, "{coloured} of {inside} body pixels coloured");
     // The object is orange at its centre's projection; the corners show the grey colour image.
     let c = fx.object_trans[0];
     let [u, w] = cam.project_world(&Vector3::new(c[0], c[1], c[2])).unwrap();
@@ -45,14 +74,29 @@ fn body_pixels_are_coloured_where_the_body_projects() {
         assert!(is_background(img.get_pixel(x, y)), "corner {x},{y}: {:?}", img.get_pixel(x, y));
     }
     // The side view (second tile) shows the body somewhere on white.
-    let side_body = (W..2 * W).flat_map(|x| (0..H).map(move |y| (x, y))).filter(|&(x, y)| is_body(img.get_pixel(x, y))).count();
+    let side_body = (W..2 * W)
+        .flat_map(|x| (0..H).map(move |y| (x, y)))
+        .filter(|&(x, y)| is_body(img.get_pixel(x, y)))
+        .count();
     assert!(side_body > 50, "{side_body}");
     // With ground truth: a second row.
-    let both = render_frame(&seq, &frame, &fx.body, Some(&template), &fx.sequences(), "fit02", "fit01", true).unwrap();
+    let both = render_frame(
+        &seq,
+        &frame,
+        &fx.body,
+        Some(&template),
+        &fx.sequences(),
+        "fit02",
+        "fit01",
+        true,
+    )
+    .unwrap();
     assert_eq!((both.width(), both.height()), (2 * W, 2 * H));
     // A frame without prediction is an error, not a panic.
     let empty = fx._dir.path().join("none");
-    assert!(render_frame(&seq, &frame, &fx.body, Some(&template), &empty, "x", "x", false).is_err());
+    assert!(
+        render_frame(&seq, &frame, &fx.body, Some(&template), &empty, "x", "x", false).is_err()
+    );
 }
 
 #[test]
@@ -64,7 +108,9 @@ fn plots_of_a_report_are_pngs() {
     let r = behave_eval::evaluate(&cfg).unwrap();
     let json = serde_json::to_string(&r).unwrap();
     let back: behave_eval::Report = serde_json::from_str(&json).unwrap();
-    for png in [behave_eval::plot::frame_curves_png(&back), behave_eval::plot::object_bars_png(&back)] {
+    for png in
+        [behave_eval::plot::frame_curves_png(&back), behave_eval::plot::object_bars_png(&back)]
+    {
         let img = image::load_from_memory(&png).unwrap().to_rgb8();
         assert_eq!((img.width(), img.height()), (900, 360));
     }

@@ -197,4 +197,13 @@ mod tests {
         assert!((back.cov[0] - p.cov[0]).abs() < 1e-8);
         assert!(PosePrior::estimate(&poses[..1], "x").is_err());
     }
+
+    #[test]
+    fn committed_table_is_learned_and_valid() {
+        let p = PosePrior::for_joints(24);
+        assert!(p.samples > 100 && p.source.contains("training"), "{}", p.source);
+        assert!(p.whitening().is_ok());
+        assert!(p.lower.iter().zip(&p.upper).all(|(l, u)| l < u));
+        assert_eq!(PosePrior::for_joints(52).samples, 0, "no table for 52 joints: weak fallback");
+    }
 }

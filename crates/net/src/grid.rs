@@ -16,6 +16,9 @@ use burn::prelude::*;
 ///
 /// Non-finite query coordinates read zeros (treated as outside the grid).
 pub fn trilinear(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
+    if !features.device().is_autodiff() {
+        return trilinear_host(features, points);
+    }
     let [b, c, sx, sy, sz] = features.dims();
     let [pb, n, three] = points.dims();
     assert_eq!(pb, b, "points and features must have the same batch size");
@@ -43,8 +46,7 @@ pub fn trilinear(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
                 base[(bi * n + i) * 3 + a] = lo[a] as f32;
             }
             for k in 0..8 {
-                let off = [(k >> 2) & 1, (k >> 1) & 1, k & 1];
-                let idx: Vec<i64> = (0..3).map(|a| lo[a] + off[a] as i64).collect();
+                let idx = [lo[0] + ((k >> 2) & 1) as i64, lo[1] + ((k >> 1) & 1) as i64, lo[2] + (k & 1) as i64];
                 let inside = finite && (0..3).all(|a| idx[a] >= 0 && idx[a] < sizes[a] as i64);
                 let o = (bi * n + i) * 8 + k;
                 if inside {
@@ -89,6 +91,55 @@ pub fn trilinear(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
         out.push(corners.mul(w).sum_dim(2).reshape([1, c, n]));
     }
     Tensor::cat(out, 0)
+}
+
+/// The same interpolation computed on the host (inference: no gradients needed), in parallel over
+/// channels. Gives the same values as the tensor path.
+fn trilinear_host(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
+    use rayon::prelude::*;
+    let [b, c, sx, sy, sz] = features.dims();
+    let [_, n, _] = points.dims();
+    let device = features.device();
+    let f: Vec<f32> = features.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+    let p: Vec<f32> = points.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+    let sizes = [sx, sy, sz];
+    let vol = sx * sy * sz;
+    // Per point: 8 (flat index, weight) pairs; weight 0 for corners outside the grid.
+    let corners: Vec<[(usize, f32); 8]> = (0..b * n)
+        .into_par_iter()
+        .map(|j| {
+            let q = &p[j * 3..j * 3 + 3];
+            let mut lo = [0i64; 3];
+            let mut fr = [0f32; 3];
+            let mut out = [(0usize, 0f32); 8];
+            for a in 0..3 {
+                let g = (q[a] + 1.0) * 0.5 * (sizes[a] as f32 - 1.0);
+                if !g.is_finite() {
+                    return out;
+                }
+                lo[a] = g.floor() as i64;
+                fr[a] = g - lo[a] as f32;
+            }
+            for (k, o) in out.iter_mut().enumerate() {
+                let off = [(k >> 2) & 1, (k >> 1) & 1, k & 1];
+                let idx = [lo[0] + off[0] as i64, lo[1] + off[1] as i64, lo[2] + off[2] as i64];
+                if (0..3).all(|a| idx[a] >= 0 && idx[a] < sizes[a] as i64) {
+                    let w: f32 = (0..3).map(|a| if off[a] == 1 { fr[a] } else { 1.0 - fr[a] }).product();
+                    *o = (((idx[0] as usize * sy) + idx[1] as usize) * sz + idx[2] as usize, w);
+                }
+            }
+            out
+        })
+        .collect();
+    let mut out = vec![0f32; b * c * n];
+    out.par_chunks_mut(n).enumerate().for_each(|(row, dst)| {
+        let (bi, ci) = (row / c, row % c);
+        let src = &f[(bi * c + ci) * vol..(bi * c + ci + 1) * vol];
+        for (i, d) in dst.iter_mut().enumerate() {
+            *d = corners[bi * n + i].iter().map(|&(k, w)| w * src[k]).sum();
+        }
+    });
+    Tensor::from_data(TensorData::new(out, [b, c, n]), &device)
 }
 
 /// Replaces non-finite entries by zero (queries with NaN coordinates read zeros).
@@ -146,6 +197,23 @@ mod tests {
                 );
             }
             assert_eq!(out[c * 4 + 3], 0.0, "outside the grid reads zero");
+        }
+    }
+
+    #[test]
+    fn host_path_equals_tensor_path() {
+        let r = [5usize, 4, 6];
+        let vals: Vec<f32> = (0..2 * r[0] * r[1] * r[2]).map(|i| ((i * 13 % 7) as f32 * 0.7).cos()).collect();
+        let pts: Vec<f32> = (0..3 * 40).map(|i| ((i * 31 % 17) as f32 / 8.0 - 1.05)).collect();
+        let run = |device: &Device| -> Vec<f32> {
+            let f = Tensor::<5>::from_data(TensorData::new(vals.clone(), [1, 2, r[0], r[1], r[2]]), device);
+            let q = Tensor::<3>::from_data(TensorData::new(pts.clone(), [1, 40, 3]), device);
+            trilinear(f, q).into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
+        };
+        let host = run(&Device::flex());
+        let tensor = run(&Device::flex().autodiff());
+        for (a, b) in host.iter().zip(&tensor) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
         }
     }
 

@@ -4,7 +4,9 @@
 use crate::error::{Result, SynthError};
 use crate::motion::{MOTION_FPS, MotionFrame, actions_for, behaviour, simulate, subject_betas};
 use crate::objects::{self, ObjectModel, template_centre};
-use crate::render::{Drawable, OBJECT, PERSON, body_face_colours, object_face_colours, render_views, room};
+use crate::render::{
+    Drawable, OBJECT, PERSON, body_face_colours, object_face_colours, render_views, room,
+};
 use crate::rig::Rig;
 use crate::sensor::{SensorOptions, depth_to_sensor, mask_with_errors};
 use behave_body::{Body, BodyParams, Gender};
@@ -114,7 +116,8 @@ pub fn subject_gender(sub: u32) -> Gender {
 }
 
 /// Dates cycled over sequences (the test date Date03 first); Date03 uses Sub03–05 as BEHAVE.
-const DATE_CYCLE: [&str; 7] = ["Date03", "Date04", "Date01", "Date02", "Date05", "Date06", "Date07"];
+const DATE_CYCLE: [&str; 7] =
+    ["Date03", "Date04", "Date01", "Date02", "Date05", "Date06", "Date07"];
 
 impl SynthConfig {
     /// Checks the configuration; errors name the bad value.
@@ -144,9 +147,13 @@ impl SynthConfig {
     /// The sequences this configuration generates, in order.
     pub fn plan(&self) -> Result<Vec<SeqPlan>> {
         self.validate()?;
-        let objs: Vec<String> =
-            if self.objects.is_empty() { objects::OBJECT_NAMES.iter().map(|s| s.to_string()).collect() } else { self.objects.clone() };
-        let subs: Vec<u32> = if self.subjects.is_empty() { (1..=8).collect() } else { self.subjects.clone() };
+        let objs: Vec<String> = if self.objects.is_empty() {
+            objects::OBJECT_NAMES.iter().map(|s| s.to_string()).collect()
+        } else {
+            self.objects.clone()
+        };
+        let subs: Vec<u32> =
+            if self.subjects.is_empty() { (1..=8).collect() } else { self.subjects.clone() };
         let mut out = Vec::new();
         for i in 0..self.sequences {
             let object = objs[i % objs.len()].clone();
@@ -190,13 +197,17 @@ pub fn obj_text(m: &TriMesh) -> String {
 fn load_body(choice: BodyChoice, g: Gender) -> Result<Body> {
     match choice {
         BodyChoice::Capsule => Ok(crate::capsule::capsule_body(g)),
-        BodyChoice::Open => behave_body::open::load(g).map_err(|e| SynthError::Other(format!("open body: {e}"))),
+        BodyChoice::Open => {
+            behave_body::open::load(g).map_err(|e| SynthError::Other(format!("open body: {e}")))
+        }
     }
 }
 
 /// Per-frame seed from (seed, sequence, frame, camera): SplitMix64 of the mixed inputs.
 pub fn frame_seed(seed: u64, seq: usize, frame: usize, cam: usize) -> u64 {
-    let mut z = seed ^ (seq as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (frame as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+    let mut z = seed
+        ^ (seq as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (frame as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
         ^ (cam as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -207,7 +218,14 @@ pub fn frame_seed(seed: u64, seq: usize, frame: usize, cam: usize) -> u64 {
 fn frame_files(folder: &str) -> Vec<String> {
     let mut v: Vec<String> = (0..4u32)
         .flat_map(|k| {
-            [layout::color_file(k), layout::depth_file(k), layout::person_mask_file(k), layout::object_mask_file(k), layout::object_full_mask_file(k), layout::openpose_file(k)]
+            [
+                layout::color_file(k),
+                layout::depth_file(k),
+                layout::person_mask_file(k),
+                layout::object_mask_file(k),
+                layout::object_full_mask_file(k),
+                layout::openpose_file(k),
+            ]
         })
         .collect();
     v.push(format!("{}/{}/person_fit.ply", layout::PERSON_DIR, layout::PERSON_FIT_DIR));
@@ -251,7 +269,10 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     let bar = behave_jobs::progress::bar((plan.len() * cfg.frames) as u64, "synth");
     let mut summary = Summary::default();
     for (si, p) in plan.iter().enumerate() {
-        let model = models.iter().find(|m| m.name == p.object).ok_or_else(|| SynthError::Other("object model missing".into()))?;
+        let model = models
+            .iter()
+            .find(|m| m.name == p.object)
+            .ok_or_else(|| SynthError::Other("object model missing".into()))?;
         let s = sequence(cfg, out, si, p, model, &bar)?;
         summary.frames_written += s.frames_written;
         summary.frames_skipped += s.frames_skipped;
@@ -262,7 +283,14 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     Ok(summary)
 }
 
-fn sequence(cfg: &SynthConfig, out: &Path, si: usize, p: &SeqPlan, model: &ObjectModel, bar: &indicatif::ProgressBar) -> Result<Summary> {
+fn sequence(
+    cfg: &SynthConfig,
+    out: &Path,
+    si: usize,
+    p: &SeqPlan,
+    model: &ObjectModel,
+    bar: &indicatif::ProgressBar,
+) -> Result<Summary> {
     let root = CapturePaths::new(out);
     let gender = subject_gender(p.subject);
     let body = load_body(cfg.body, gender)?;
@@ -270,29 +298,56 @@ fn sequence(cfg: &SynthConfig, out: &Path, si: usize, p: &SeqPlan, model: &Objec
     let rig = Rig::new(&p.date, cfg.width, cfg.height, cfg.distortion)?;
     let step = MOTION_FPS / cfg.fps;
     let n30 = (((cfg.frames - 1) as f64 * step).round() as usize) + 1;
-    let motion = simulate(&body, &betas, model, &p.action, &rig, n30, frame_seed(cfg.seed, si, usize::MAX, 0))?;
+    let motion = simulate(
+        &body,
+        &betas,
+        model,
+        &p.action,
+        &rig,
+        n30,
+        frame_seed(cfg.seed, si, usize::MAX, 0),
+    )?;
     let seq_dir = root.sequence_dir(&p.name);
-    w::write_info(&seq_dir, &SeqInfo::standard(&p.date, &p.object, gender, vec![0, 1, 2, 3])).map_err(data_err)?;
+    w::write_info(&seq_dir, &SeqInfo::standard(&p.date, &p.object, gender, vec![0, 1, 2, 3]))
+        .map_err(data_err)?;
     let centre = template_centre(model);
     let folder = layout::object_folder(&p.object);
     let to_pose = |m: &MotionFrame| {
         let angle = rotation::log(&m.object.r);
         let c = nalgebra::Vector3::from(centre);
         let t = m.object.r * c + m.object.t;
-        behave_data::write::ObjectPose { angle: [angle.x, angle.y, angle.z], trans: [t.x, t.y, t.z] }
+        behave_data::write::ObjectPose {
+            angle: [angle.x, angle.y, angle.z],
+            trans: [t.x, t.y, t.z],
+        }
     };
     let smplh = |m: &MotionFrame| BodyParams {
         pose: behave_body::smplh::smpl_to_smplh_pose(&m.params.pose),
         betas: m.params.betas.clone(),
         trans: m.params.trans,
     };
-    let times: Vec<String> = (0..n30).map(|i| layout::frame_name(3.0 + i as f64 / MOTION_FPS)).collect();
-    w::write_smpl_fit_all(&seq_dir, &behave_data::write::SmplFitAll { frame_times: times.clone(), params: motion.iter().map(smplh).collect(), gender })
-        .map_err(data_err)?;
-    w::write_object_fit_all(&seq_dir, &behave_data::write::ObjectFitAll { frame_times: times, poses: motion.iter().map(to_pose).collect() })
-        .map_err(data_err)?;
+    let times: Vec<String> =
+        (0..n30).map(|i| layout::frame_name(3.0 + i as f64 / MOTION_FPS)).collect();
+    w::write_smpl_fit_all(
+        &seq_dir,
+        &behave_data::write::SmplFitAll {
+            frame_times: times.clone(),
+            params: motion.iter().map(smplh).collect(),
+            gender,
+        },
+    )
+    .map_err(data_err)?;
+    w::write_object_fit_all(
+        &seq_dir,
+        &behave_data::write::ObjectFitAll {
+            frame_times: times,
+            poses: motion.iter().map(to_pose).collect(),
+        },
+    )
+    .map_err(data_err)?;
     let room = room(&rig.stage);
-    let room_colours: Vec<[u8; 3]> = room.1.iter().map(|&p| if p == 0 { [128, 128, 124] } else { [205, 196, 178] }).collect();
+    let room_colours: Vec<[u8; 3]> =
+        room.1.iter().map(|&p| if p == 0 { [128, 128, 124] } else { [205, 196, 178] }).collect();
     let obj_colours = object_face_colours(model);
     let files = frame_files(&folder);
     let results: Vec<Result<(bool, u64)>> = (0..cfg.frames)
@@ -305,8 +360,22 @@ fn sequence(cfg: &SynthConfig, out: &Path, si: usize, p: &SeqPlan, model: &Objec
                 Ok((false, 0))
             } else {
                 let m = &motion[((fi as f64 * step).round() as usize).min(n30 - 1)];
-                frame(cfg, &fp, si, fi, &body, model, &folder, m, &rig, (&room.0, &room_colours), &obj_colours, to_pose(m), smplh(m))
-                    .map(|b| (true, b))
+                frame(
+                    cfg,
+                    &fp,
+                    si,
+                    fi,
+                    &body,
+                    model,
+                    &folder,
+                    m,
+                    &rig,
+                    (&room.0, &room_colours),
+                    &obj_colours,
+                    to_pose(m),
+                    smplh(m),
+                )
+                .map(|b| (true, b))
             };
             bar.inc(1);
             r
@@ -355,7 +424,8 @@ fn frame(
     for (k, cam) in rig.cameras.iter().enumerate() {
         let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, si, fi, k));
         let v = render_views(&draw, cam);
-        let depth = depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);
+        let depth =
+            depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);
         let pm = mask_with_errors(&v.scene.mask(PERSON), wd as usize, &cfg.sensor, &mut rng);
         let om = mask_with_errors(&v.scene.mask(OBJECT), wd as usize, &cfg.sensor, &mut rng);
         let full = v.object_only.mask(OBJECT);
@@ -365,13 +435,22 @@ fn frame(
         w::write_depth(&fp.file(&layout::depth_file(k)), wd, ht, &depth).map_err(data_err)?;
         w::write_mask(&fp.file(&layout::person_mask_file(k)), wd, ht, &pm).map_err(data_err)?;
         w::write_mask(&fp.file(&layout::object_mask_file(k)), wd, ht, &om).map_err(data_err)?;
-        w::write_mask(&fp.file(&layout::object_full_mask_file(k)), wd, ht, &full).map_err(data_err)?;
+        w::write_mask(&fp.file(&layout::object_full_mask_file(k)), wd, ht, &full)
+            .map_err(data_err)?;
         w::write_openpose(&fp.file(&layout::openpose_file(k)), &kp).map_err(data_err)?;
     }
     w::write_object_fit(fp, folder, &obj_pose, Some(&obj_mesh)).map_err(data_err)?;
     if cfg.contacts {
-        let cb = contacts::ContactBody { mesh: &body_mesh, part_labels: body.part_labels.as_deref(), canonical: Some(&body.v_template) };
-        let opts = contacts::ContactOptions { samples: 2000, seed: frame_seed(cfg.seed, si, fi, 99), ..Default::default() };
+        let cb = contacts::ContactBody {
+            mesh: &body_mesh,
+            part_labels: body.part_labels.as_deref(),
+            canonical: Some(&body.v_template),
+        };
+        let opts = contacts::ContactOptions {
+            samples: 2000,
+            seed: frame_seed(cfg.seed, si, fi, 99),
+            ..Default::default()
+        };
         let c = contacts::annotate(&obj_mesh, &cb, &opts).map_err(data_err)?;
         contacts::write_contacts(&fp.object_contact_npz(folder), &c).map_err(data_err)?;
     }

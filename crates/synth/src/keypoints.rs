@@ -12,15 +12,32 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 /// BODY_25 left/right pairs swapped by a left/right confusion.
-pub const LR_PAIRS: [(usize, usize); 11] =
-    [(2, 5), (3, 6), (4, 7), (9, 12), (10, 13), (11, 14), (15, 16), (17, 18), (19, 22), (20, 23), (21, 24)];
+pub const LR_PAIRS: [(usize, usize); 11] = [
+    (2, 5),
+    (3, 6),
+    (4, 7),
+    (9, 12),
+    (10, 13),
+    (11, 14),
+    (15, 16),
+    (17, 18),
+    (19, 22),
+    (20, 23),
+    (21, 24),
+];
 
 /// Detections of one camera from world keypoints `kp` (metres; `None` = not defined).
 ///
 /// Visible keypoints (the render's depth at the pixel is not more than 4 cm in front of the
 /// keypoint) get confidence 0.75–0.95; occluded ones 0.15–0.45; keypoints outside the image or
 /// behind the camera are `[0, 0, 0]` like OpenPose's misses.
-pub fn detect(kp: &[Option<[f64; 3]>], cam: &Camera, scene: &RenderBuffers, opts: &SensorOptions, rng: &mut ChaCha8Rng) -> OpenPose {
+pub fn detect(
+    kp: &[Option<[f64; 3]>],
+    cam: &Camera,
+    scene: &RenderBuffers,
+    opts: &SensorOptions,
+    rng: &mut ChaCha8Rng,
+) -> OpenPose {
     let mut out = OpenPose::empty();
     let noise = Normal::new(0.0, opts.keypoint_sigma.max(1e-12)).ok();
     let (w, h) = (cam.intrinsics.width as f64, cam.intrinsics.height as f64);
@@ -34,7 +51,8 @@ pub fn detect(kp: &[Option<[f64; 3]>], cam: &Camera, scene: &RenderBuffers, opts
         }
         let idx = v.round() as usize * scene.width as usize + u.round() as usize;
         let seen = scene.depth.get(idx).is_none_or(|&d| !d.is_finite() || d as f64 >= z - 0.04);
-        let conf: f64 = if seen { rng.random_range(0.75..0.95) } else { rng.random_range(0.15..0.45) };
+        let conf: f64 =
+            if seen { rng.random_range(0.75..0.95) } else { rng.random_range(0.15..0.45) };
         let (mut du, mut dv) = (0.0, 0.0);
         if opts.keypoint_sigma > 0.0 {
             if let Some(n) = &noise {

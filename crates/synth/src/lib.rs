@@ -5,19 +5,26 @@
 //! Overview:
 //! - [`objects`]: the 20 BEHAVE objects as procedural part meshes (simplified template + full mesh);
 //! - [`rig`]: the 4-Kinect rig per date (real BEHAVE extrinsics for Date03/04) and the stage (floor) frame;
-//! - more modules land as they are built.
+//! - [`capsule`]: a small procedural body on SMPL's tree for fast tests and previews;
+//! - [`skeleton`]: joint-only kinematics, named postures and damped least-squares IK;
+//! - [`motion`]: scripted 30 fps interactions (lift, carry, push/pull, sit, hold, hug, back,
+//!   play, typing, lean, free) with contacts reached by IK and penetration resolved;
+//! - [`render`] and [`sensor`]: per-camera colour, depth and masks with Kinect-like noise;
+//! - [`keypoints`]: simulated OpenPose BODY_25 detections;
+//! - [`generate`]: [`generate()`] writes a whole capture in BEHAVE's layout (deterministic,
+//!   parallel over frames, resumable) — the entry point of `behave synth` and `behave demo`.
 
 pub mod error;
 pub mod objects;
 
 pub use error::{Result, SynthError};
-pub mod rig;
 pub mod capsule;
-pub mod skeleton;
+pub mod generate;
+pub mod keypoints;
 pub mod motion;
 pub mod render;
+pub mod rig;
 pub mod sensor;
-pub mod keypoints;
-pub mod generate;
+pub mod skeleton;
 
 pub use generate::{BodyChoice, Summary, SynthConfig, generate};

@@ -42,7 +42,8 @@ pub fn room(stage: &Rigid) -> (TriMesh, Vec<u8>) {
     let mut f: Vec<[u32; 3]> = Vec::new();
     let mut parts = Vec::new();
     let mut quad = |o: Vector3<f64>, a: Vector3<f64>, b: Vector3<f64>, part: u8| {
-        let (na, nb) = (((a.norm() / 0.5).ceil() as usize).max(1), ((b.norm() / 0.5).ceil() as usize).max(1));
+        let (na, nb) =
+            (((a.norm() / 0.5).ceil() as usize).max(1), ((b.norm() / 0.5).ceil() as usize).max(1));
         let base = v.len() as u32;
         for i in 0..=na {
             for k in 0..=nb {
@@ -103,7 +104,12 @@ pub fn body_face_colours(faces: &[[u32; 3]], labels: Option<&[u8]>) -> Vec<[u8; 
 
 /// Face colours of an object from its parts.
 pub fn object_face_colours(model: &ObjectModel) -> Vec<[u8; 3]> {
-    model.simplified.face_parts.iter().map(|&p| model.parts.get(p as usize).map_or([128; 3], |x| x.1)).collect()
+    model
+        .simplified
+        .face_parts
+        .iter()
+        .map(|&p| model.parts.get(p as usize).map_or([128; 3], |x| x.1))
+        .collect()
 }
 
 /// Everything rendered for one camera.
@@ -120,7 +126,8 @@ pub struct Views {
 
 /// Renders the room, body and object (`draw[0..3]`, in instance order) through `cam`.
 pub fn render_views(draw: &[Drawable; 3], cam: &Camera) -> Views {
-    let scene_list: Vec<(&TriMesh, u32)> = draw.iter().enumerate().map(|(i, d)| (d.mesh, i as u32)).collect();
+    let scene_list: Vec<(&TriMesh, u32)> =
+        draw.iter().enumerate().map(|(i, d)| (d.mesh, i as u32)).collect();
     let scene = render(&scene_list, cam);
     let object_only = render(&[(draw[2].mesh, OBJECT)], cam);
     let n = scene.depth.len();

@@ -37,11 +37,25 @@ pub struct SensorOptions {
 impl SensorOptions {
     /// Everything on (the default).
     pub fn realistic() -> Self {
-        SensorOptions { depth_noise: true, dropouts: true, flying_pixels: true, mask_errors: true, keypoint_sigma: 2.0, keypoint_swap: 0.03 }
+        SensorOptions {
+            depth_noise: true,
+            dropouts: true,
+            flying_pixels: true,
+            mask_errors: true,
+            keypoint_sigma: 2.0,
+            keypoint_swap: 0.03,
+        }
     }
     /// Everything off (`--clean`).
     pub fn clean() -> Self {
-        SensorOptions { depth_noise: false, dropouts: false, flying_pixels: false, mask_errors: false, keypoint_sigma: 0.0, keypoint_swap: 0.0 }
+        SensorOptions {
+            depth_noise: false,
+            dropouts: false,
+            flying_pixels: false,
+            mask_errors: false,
+            keypoint_sigma: 0.0,
+            keypoint_swap: 0.0,
+        }
     }
 }
 
@@ -53,9 +67,16 @@ impl Default for SensorOptions {
 
 /// Applies depth effects to `depth` (metres, `INFINITY` = empty) and returns whole millimetres
 /// (0 = missing). `cos_view` is the per-pixel cosine between normal and viewing ray.
-pub fn depth_to_sensor(depth: &[f32], cos_view: &[f32], width: usize, opts: &SensorOptions, rng: &mut ChaCha8Rng) -> Vec<u16> {
+pub fn depth_to_sensor(
+    depth: &[f32],
+    cos_view: &[f32],
+    width: usize,
+    opts: &SensorOptions,
+    rng: &mut ChaCha8Rng,
+) -> Vec<u16> {
     let n = depth.len();
-    let mut z: Vec<f64> = depth.iter().map(|&d| if d.is_finite() { d as f64 } else { 0.0 }).collect();
+    let mut z: Vec<f64> =
+        depth.iter().map(|&d| if d.is_finite() { d as f64 } else { 0.0 }).collect();
     if opts.flying_pixels {
         let orig = z.clone();
         let h = n / width.max(1);
@@ -98,7 +119,9 @@ pub fn depth_to_sensor(depth: &[f32], cos_view: &[f32], width: usize, opts: &Sen
             }
         }
     }
-    z.iter().map(|&d| if d > 0.0 { (d * 1000.0).round().clamp(0.0, 65535.0) as u16 } else { 0 }).collect()
+    z.iter()
+        .map(|&d| if d > 0.0 { (d * 1000.0).round().clamp(0.0, 65535.0) as u16 } else { 0 })
+        .collect()
 }
 
 fn unreachable_normal() -> Normal<f64> {
@@ -122,8 +145,16 @@ pub fn morph(mask: &[bool], width: usize, r: i32) -> Vec<bool> {
                 let mut acc = !grow;
                 for d in 0..=2 * r {
                     let o = d as i64 - r as i64;
-                    let (uu, vv) = if horizontal { (u as i64 + o, v as i64) } else { (u as i64, v as i64 + o) };
-                    let val = if uu < 0 || vv < 0 || uu >= width as i64 || vv >= h as i64 { false } else { src[vv as usize * width + uu as usize] };
+                    let (uu, vv) = if horizontal {
+                        (u as i64 + o, v as i64)
+                    } else {
+                        (u as i64, v as i64 + o)
+                    };
+                    let val = if uu < 0 || vv < 0 || uu >= width as i64 || vv >= h as i64 {
+                        false
+                    } else {
+                        src[vv as usize * width + uu as usize]
+                    };
                     if grow { acc |= val } else { acc &= val }
                 }
                 out[v * width + u] = acc;
@@ -135,7 +166,12 @@ pub fn morph(mask: &[bool], width: usize, r: i32) -> Vec<bool> {
 }
 
 /// The mask as the sensor pipeline delivers it: dilated or eroded by 1–3 px when enabled.
-pub fn mask_with_errors(mask: &[bool], width: usize, opts: &SensorOptions, rng: &mut ChaCha8Rng) -> Vec<bool> {
+pub fn mask_with_errors(
+    mask: &[bool],
+    width: usize,
+    opts: &SensorOptions,
+    rng: &mut ChaCha8Rng,
+) -> Vec<bool> {
     if !opts.mask_errors {
         return mask.to_vec();
     }
@@ -161,7 +197,8 @@ mod tests {
         let missing = 10_000 - valid.len();
         assert!(missing > 5 && missing < 80, "dropouts {missing}");
         let mean = valid.iter().sum::<f64>() / valid.len() as f64;
-        let sd = (valid.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / valid.len() as f64).sqrt();
+        let sd =
+            (valid.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / valid.len() as f64).sqrt();
         assert!((sd - 4.3).abs() < 0.5, "sigma {sd} mm");
         assert!((mean - 2200.0).abs() < 1.0 + 2.2 + 0.5, "bias {mean}");
     }
@@ -175,7 +212,12 @@ mod tests {
         let mut cosv = vec![1.0f32; 100];
         cosv[0] = 0.05;
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let opts = SensorOptions { depth_noise: false, dropouts: true, flying_pixels: true, ..SensorOptions::clean() };
+        let opts = SensorOptions {
+            depth_noise: false,
+            dropouts: true,
+            flying_pixels: true,
+            ..SensorOptions::clean()
+        };
         let out = depth_to_sensor(&depth, &cosv, 10, &opts, &mut rng);
         assert_eq!(out[0], 0);
         let flying = (40..50).filter(|&i| out[i] > 1000 && out[i] < 3000).count();

@@ -91,7 +91,8 @@ impl Skeleton {
         }
         let mut p = BodyParams::zeros(body);
         p.betas = betas.iter().copied().take(body.num_betas).collect();
-        let posed = body.forward(&p).map_err(|e| SynthError::Other(format!("body forward: {e}")))?;
+        let posed =
+            body.forward(&p).map_err(|e| SynthError::Other(format!("body forward: {e}")))?;
         Ok(Skeleton {
             parents: body.parents.clone(),
             rest: posed.joints.iter().map(|j| Vector3::from(*j)).collect(),
@@ -152,7 +153,12 @@ pub fn arm_dofs(left: bool) -> [Dof; 4] {
 /// The leg chain of side `left` (hip 3 DOF, knee flexion), with joint limits.
 pub fn leg_dofs(left: bool) -> [Dof; 4] {
     let (h, k) = if left { (j::L_HIP, j::L_KNEE) } else { (j::R_HIP, j::R_KNEE) };
-    [dof(3 * h, -2.0, 0.6), dof(3 * h + 1, -0.6, 0.6), dof(3 * h + 2, -0.7, 0.7), dof(3 * k, 0.0, 2.4)]
+    [
+        dof(3 * h, -2.0, 0.6),
+        dof(3 * h + 1, -0.6, 0.6),
+        dof(3 * h + 2, -0.7, 0.7),
+        dof(3 * k, 0.0, 2.4),
+    ]
 }
 
 /// Damped least squares: moves joint `effector` toward `target` (world, metres) by changing the
@@ -278,9 +284,13 @@ impl Posture {
         set(j::HEAD, [self.head_flex * 0.5, 0.0, 0.0]);
         for (i, left) in [(0usize, true), (1, false)] {
             let sg = if left { -1.0 } else { 1.0 };
-            let (hip, knee, ankle) =
-                if left { (j::L_HIP, j::L_KNEE, j::L_ANKLE) } else { (j::R_HIP, j::R_KNEE, j::R_ANKLE) };
-            let (sh, el) = if left { (j::L_SHOULDER, j::L_ELBOW) } else { (j::R_SHOULDER, j::R_ELBOW) };
+            let (hip, knee, ankle) = if left {
+                (j::L_HIP, j::L_KNEE, j::L_ANKLE)
+            } else {
+                (j::R_HIP, j::R_KNEE, j::R_ANKLE)
+            };
+            let (sh, el) =
+                if left { (j::L_SHOULDER, j::L_ELBOW) } else { (j::R_SHOULDER, j::R_ELBOW) };
             set(hip, [-self.hip_flex[i], 0.0, 0.0]);
             set(knee, [self.knee_flex[i], 0.0, 0.0]);
             set(ankle, [-self.ankle_flex[i] * 0.5, 0.0, 0.0]);
@@ -307,7 +317,12 @@ mod tests {
         let body = capsule_body(Gender::Male);
         let betas = vec![0.5, -0.3];
         let skel = Skeleton::new(&body, &betas).unwrap();
-        let post = Posture { spine_flex: 0.3, hip_flex: [0.4, 0.1], knee_flex: [0.6, 0.2], ..Posture::standing() };
+        let post = Posture {
+            spine_flex: 0.3,
+            hip_flex: [0.4, 0.1],
+            knee_flex: [0.6, 0.2],
+            ..Posture::standing()
+        };
         let pose = post.pose(&Vector3::new(0.1, 0.2, -0.3));
         let trans = Vector3::new(0.3, -0.2, 2.0);
         let f = skel.fk(&pose, &trans);
@@ -327,10 +342,18 @@ mod tests {
         // Arms down: hands below the shoulders.
         assert!(f0.pos[j::L_HAND].y < f0.pos[j::L_SHOULDER].y - 0.4);
         assert!(f0.pos[j::R_HAND].y < f0.pos[j::R_SHOULDER].y - 0.4);
-        let bent = Posture { hip_flex: [1.0, 1.0], knee_flex: [2.0, 2.0], spine_flex: 0.5, ..Posture::standing() };
+        let bent = Posture {
+            hip_flex: [1.0, 1.0],
+            knee_flex: [2.0, 2.0],
+            spine_flex: 0.5,
+            ..Posture::standing()
+        };
         let f1 = skel.fk(&bent.pose(&z), &z);
         assert!(f1.pos[j::L_KNEE].z > 0.2, "hip flexion moves the knee forward (+z)");
-        assert!(f1.pos[j::L_ANKLE].z < f1.pos[j::L_KNEE].z - 0.2, "knee flexion moves the ankle back");
+        assert!(
+            f1.pos[j::L_ANKLE].z < f1.pos[j::L_KNEE].z - 0.2,
+            "knee flexion moves the ankle back"
+        );
         assert!(f1.pos[j::NECK].z > 0.1, "spine flexion bends forward");
         let fwd = Posture { shoulder_fwd: [1.2, 1.2], ..Posture::standing() };
         let f2 = skel.fk(&fwd.pose(&z), &z);

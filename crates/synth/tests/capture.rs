@@ -81,7 +81,11 @@ fn clean_capture_matches_ground_truth_and_is_deterministic() {
     let dir2 = tempfile::tempdir().unwrap();
     behave_synth::generate(&config(true), dir2.path()).unwrap();
     let seq = &s.sequences[0];
-    for f in ["t0003.000/k1.color.jpg", "t0003.000/k2.depth.png", "t0004.000/person/fit02/person_fit.pkl"] {
+    for f in [
+        "t0003.000/k1.color.jpg",
+        "t0003.000/k2.depth.png",
+        "t0004.000/person/fit02/person_fit.pkl",
+    ] {
         let a = std::fs::read(dir.path().join("sequences").join(seq).join(f)).unwrap();
         let b = std::fs::read(dir2.path().join("sequences").join(seq).join(f)).unwrap();
         assert!(a == b, "{f} differs between runs with the same seed");
@@ -117,7 +121,8 @@ fn contacts_lie_on_both_surfaces() {
     let mut total = 0;
     for frame in seq.frame_list() {
         let folder = frame.object_folder();
-        let c = behave_data::contacts::read_contacts(&frame.paths.object_contact_npz(&folder)).unwrap();
+        let c =
+            behave_data::contacts::read_contacts(&frame.paths.object_contact_npz(&folder)).unwrap();
         let person = ply::read(&frame.paths.person_fit_ply()).unwrap();
         let object = ply::read(&frame.paths.object_fit_ply(&folder)).unwrap();
         let (pi, oi) = (MeshIndex::new(&person).unwrap(), MeshIndex::new(&object).unwrap());
@@ -125,7 +130,10 @@ fn contacts_lie_on_both_surfaces() {
             if c.label[i] {
                 total += 1;
                 assert!(oi.closest(*p).distance < 1e-3, "contact point off the object");
-                assert!(pi.closest(*p).distance < 0.02 + 1e-3 || pi.signed_distance(*p) < 0.02, "contact point 2 cm off the body");
+                assert!(
+                    pi.closest(*p).distance < 0.02 + 1e-3 || pi.signed_distance(*p) < 0.02,
+                    "contact point 2 cm off the body"
+                );
             }
         }
     }

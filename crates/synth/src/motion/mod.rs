@@ -90,7 +90,8 @@ impl ObjectInfo {
             "chairwood" => (0.45, 0.0),
             _ => (height, centre.z),
         };
-        let big = matches!(name, "chairblack" | "chairwood" | "tablesmall" | "tablesquare" | "yogaball");
+        let big =
+            matches!(name, "chairblack" | "chairwood" | "tablesmall" | "tablesquare" | "yogaball");
         ObjectInfo {
             lo,
             hi,
@@ -244,13 +245,15 @@ pub fn simulate(
             }
         };
         // Rest on the floor (and on the seat when sitting): lift so no vertex is below support.
-        let support = key.supports.then(|| Support::new(obj_mesh, &object, &rig.stage, info.seat_h));
+        let support =
+            key.supports.then(|| Support::new(obj_mesh, &object, &rig.stage, info.seat_h));
         let params = |pose: &[f64], trans: &Vector3<f64>| BodyParams {
             pose: pose.to_vec(),
             betas: p0.betas.clone(),
             trans: [trans.x, trans.y, trans.z],
         };
-        let posed = body.forward(&params(&pose, &trans)).map_err(|e| SynthError::Other(e.to_string()))?;
+        let posed =
+            body.forward(&params(&pose, &trans)).map_err(|e| SynthError::Other(e.to_string()))?;
         let inv_stage = rig.stage.inverse();
         let mut lift = f64::MIN;
         for v in &posed.vertices {
@@ -312,10 +315,15 @@ fn push_out(
     g: &Vector3<f64>,
 ) -> Result<Vector3<f64>> {
     let world = mesh.transformed(object);
-    let index = MeshIndex::new(&world).map_err(|e| SynthError::Other(format!("object index: {e}")))?;
+    let index =
+        MeshIndex::new(&world).map_err(|e| SynthError::Other(format!("object index: {e}")))?;
     let world_centre = {
         let (lo, hi) = world.bounds();
-        Vector3::new((lo[0] + hi[0]) as f64 / 2.0, (lo[1] + hi[1]) as f64 / 2.0, (lo[2] + hi[2]) as f64 / 2.0)
+        Vector3::new(
+            (lo[0] + hi[0]) as f64 / 2.0,
+            (lo[1] + hi[1]) as f64 / 2.0,
+            (lo[2] + hi[2]) as f64 / 2.0,
+        )
     };
     let mut shift = Vector3::zeros();
     for _ in 0..12 {
@@ -324,12 +332,16 @@ fn push_out(
             .map(|v| [(v[0] - shift.x) as f32, (v[1] - shift.y) as f32, (v[2] - shift.z) as f32])
             .collect();
         let sd = index.signed_distance_many(&pts);
-        let (k, d) = sd.iter().enumerate().fold((0, f32::MAX), |a, (i, &d)| if d < a.1 { (i, d) } else { a });
+        let (k, d) = sd
+            .iter()
+            .enumerate()
+            .fold((0, f32::MAX), |a, (i, &d)| if d < a.1 { (i, d) } else { a });
         if d >= -MAX_PENETRATION * 0.75 {
             break;
         }
         let cp = index.closest(pts[k]).point;
-        let dir = Vector3::new(pts[k][0] - cp[0], pts[k][1] - cp[1], pts[k][2] - cp[2]).map(|x| x as f64);
+        let dir =
+            Vector3::new(pts[k][0] - cp[0], pts[k][1] - cp[1], pts[k][2] - cp[2]).map(|x| x as f64);
         let mut m = dir * ((-d as f64 + 0.003) / (-d as f64).max(1e-6));
         if on_floor && g.dot(&m) > 0.0 {
             // Never push a floor object into the floor: slide it away from the vertex instead.

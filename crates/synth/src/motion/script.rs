@@ -94,8 +94,8 @@ pub enum Behaviour {
 
 /// The actions of BEHAVE's sequence names this simulator scripts.
 pub const ACTIONS: [&str; 15] = [
-    "lift", "move", "push", "pull", "pushfoot", "sit", "sitstand", "hand", "hug", "back",
-    "play", "typing", "lean", "free", "twohand",
+    "lift", "move", "push", "pull", "pushfoot", "sit", "sitstand", "hand", "hug", "back", "play",
+    "typing", "lean", "free", "twohand",
 ];
 
 /// Actions that make sense for `obj` (first = default), following BEHAVE's sequence names.
@@ -104,7 +104,9 @@ pub fn actions_for(obj: &str) -> &'static [&'static str] {
         "backpack" => &["back", "hand", "hug", "twohand"],
         "basketball" => &["play", "hand", "lift"],
         "yogaball" => &["play", "sit"],
-        "boxlarge" | "boxlong" | "boxmedium" => &["lift", "move", "hug", "push", "pull", "pushfoot"],
+        "boxlarge" | "boxlong" | "boxmedium" => {
+            &["lift", "move", "hug", "push", "pull", "pushfoot"]
+        }
         "boxsmall" | "boxtiny" => &["lift", "hand", "move"],
         "chairblack" | "chairwood" => &["sit", "lift", "hand", "sitstand"],
         "keyboard" => &["typing", "move"],
@@ -124,7 +126,9 @@ pub fn actions_for(obj: &str) -> &'static [&'static str] {
 pub fn behaviour(obj: &str, action: &str) -> Result<Behaviour> {
     let big = matches!(obj, "chairblack" | "chairwood" | "tablesmall" | "tablesquare" | "yogaball");
     Ok(match action {
-        "lift" | "twohand" => Behaviour::TwoHands { walk: 0.0, hug: false, play: false, start_lifted: false },
+        "lift" | "twohand" => {
+            Behaviour::TwoHands { walk: 0.0, hug: false, play: false, start_lifted: false }
+        }
         "move" => Behaviour::TwoHands { walk: 0.6, hug: false, play: false, start_lifted: false },
         "hug" => Behaviour::TwoHands { walk: 0.0, hug: true, play: false, start_lifted: false },
         "play" => Behaviour::TwoHands { walk: 0.0, hug: false, play: true, start_lifted: true },
@@ -202,24 +206,42 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
             } else {
                 (bump(s, 0.05, 0.2, 0.85, 0.97), bump(s, 0.2, 0.38, 0.68, 0.85))
             };
-            let target_h = if hug { 1.15 } else if start_lifted { 1.0 } else { 0.95 };
+            let target_h = if hug {
+                1.15
+            } else if start_lifted {
+                1.0
+            } else {
+                0.95
+            };
             let lift = (target_h - o.grip_h).max(if o.big { 0.25 } else { 0.1 });
             let lift = if o.big { lift.min(0.35) } else { lift };
             let near = if hug { 0.10 } else { 0.40 };
             let walked = walk * ramp(s, 0.38, 0.68);
             let moving = bump(s, 0.36, 0.42, 0.64, 0.7) * (walk.abs() > 0.0) as i32 as f64;
-            let mut c = Vector3::new(-o.centre.x, -l * lift, -(near + o.depth / 2.0) - o.centre.z - walked);
+            let mut c =
+                Vector3::new(-o.centre.x, -l * lift, -(near + o.depth / 2.0) - o.centre.z - walked);
             if play {
                 c += Vector3::new(0.12 * (2.0 * t).cos(), 0.10 * (2.0 * t).sin(), 0.0);
             }
             k.object = ObjectMotion::Free { r: Matrix3::identity(), t: c };
             k.pelvis_xz = [0.0, -walked];
-            let a = squat_for(o.grip_h + l * lift) * ramp(s.max(if start_lifted { 1.0 } else { 0.0 }), 0.0, 0.2);
+            let a = squat_for(o.grip_h + l * lift)
+                * ramp(s.max(if start_lifted { 1.0 } else { 0.0 }), 0.0, 0.2);
             k.posture = gait(&squat(&stand, a), gait_phase, moving);
             let gy = o.grip_y;
             k.contacts = vec![
-                Contact { effector: Effector::LeftHand, point: Vector3::new(o.hi.x, gy, o.centre.z), normal: ex, weight: w },
-                Contact { effector: Effector::RightHand, point: Vector3::new(o.lo.x, gy, o.centre.z), normal: -ex, weight: w },
+                Contact {
+                    effector: Effector::LeftHand,
+                    point: Vector3::new(o.hi.x, gy, o.centre.z),
+                    normal: ex,
+                    weight: w,
+                },
+                Contact {
+                    effector: Effector::RightHand,
+                    point: Vector3::new(o.lo.x, gy, o.centre.z),
+                    normal: -ex,
+                    weight: w,
+                },
             ];
             k.carried = l > 1e-6;
             k.lift_amount = l;
@@ -232,11 +254,18 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
             let hp = r * o.handle;
             let t0 = Vector3::new(-0.32 - hp.x, -l * lift, -0.05 - hp.z);
             k.object = ObjectMotion::Free { r, t: t0 };
-            let a = squat_for(o.handle.y.abs() + l * lift) * ramp(s, 0.0, 0.2) * (1.0 - ramp(s, 0.85, 1.0));
+            let a = squat_for(o.handle.y.abs() + l * lift)
+                * ramp(s, 0.0, 0.2)
+                * (1.0 - ramp(s, 0.85, 1.0));
             let mut p = squat(&stand, a);
             p.spine_twist = -0.2 * a;
             k.posture = p;
-            k.contacts = vec![Contact { effector: Effector::RightHand, point: o.handle, normal: o.handle_n, weight: w }];
+            k.contacts = vec![Contact {
+                effector: Effector::RightHand,
+                point: o.handle,
+                normal: o.handle_n,
+                weight: w,
+            }];
             k.carried = l > 1e-6;
             k.lift_amount = l;
         }
@@ -250,7 +279,8 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
             } else {
                 Vector3::new(-o.centre.x, 0.0, -(gap + o.depth / 2.0) - o.centre.z)
             };
-            k.object = ObjectMotion::Free { r: Matrix3::identity(), t: base - Vector3::z() * moved };
+            k.object =
+                ObjectMotion::Free { r: Matrix3::identity(), t: base - Vector3::z() * moved };
             k.pelvis_xz = [0.0, if foot { 0.0 } else { -moved }];
             let hy = -(o.height * 0.8).min(0.95);
             let a = squat_for(-hy) * w;
@@ -258,14 +288,34 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
             let ez = Vector3::z();
             k.contacts = if foot {
                 let fy = -(o.height * 0.4).min(0.12);
-                vec![Contact { effector: Effector::RightFoot, point: Vector3::new(o.centre.x - 0.05, fy, o.hi.z), normal: ez, weight: w }]
+                vec![Contact {
+                    effector: Effector::RightFoot,
+                    point: Vector3::new(o.centre.x - 0.05, fy, o.hi.z),
+                    normal: ez,
+                    weight: w,
+                }]
             } else if one_hand {
-                vec![Contact { effector: Effector::RightHand, point: o.handle, normal: o.handle_n, weight: w }]
+                vec![Contact {
+                    effector: Effector::RightHand,
+                    point: o.handle,
+                    normal: o.handle_n,
+                    weight: w,
+                }]
             } else {
                 let dx = (o.width * 0.3).min(0.2);
                 vec![
-                    Contact { effector: Effector::LeftHand, point: Vector3::new(o.centre.x + dx, hy, o.hi.z), normal: ez, weight: w },
-                    Contact { effector: Effector::RightHand, point: Vector3::new(o.centre.x - dx, hy, o.hi.z), normal: ez, weight: w },
+                    Contact {
+                        effector: Effector::LeftHand,
+                        point: Vector3::new(o.centre.x + dx, hy, o.hi.z),
+                        normal: ez,
+                        weight: w,
+                    },
+                    Contact {
+                        effector: Effector::RightHand,
+                        point: Vector3::new(o.centre.x - dx, hy, o.hi.z),
+                        normal: ez,
+                        weight: w,
+                    },
                 ]
             };
         }
@@ -274,7 +324,11 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
             let ph = (s * n).fract();
             let last = s >= 1.0;
             let sig = if last { 0.0 } else { bump(ph, 0.15, 0.4, 0.7, 0.92) };
-            let lean = if last { 0.0 } else { bump(ph, 0.1, 0.25, 0.3, 0.45) + bump(ph, 0.65, 0.72, 0.8, 0.92) };
+            let lean = if last {
+                0.0
+            } else {
+                bump(ph, 0.1, 0.25, 0.3, 0.45) + bump(ph, 0.65, 0.72, 0.8, 0.92)
+            };
             k.object = ObjectMotion::Free { r: Matrix3::identity(), t: -o.centre };
             let front = -(o.depth / 2.0 + 0.12);
             k.pelvis_xz = [0.0, front + (o.seat_z - o.centre.z + 0.04 - front) * sig];
@@ -296,19 +350,35 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
         }
         Behaviour::Lean => {
             let w = bump(s, 0.1, 0.3, 0.75, 0.92);
-            k.object = ObjectMotion::Free { r: Matrix3::identity(), t: Vector3::new(-o.centre.x, 0.0, -(0.42 + o.depth / 2.0) - o.centre.z) };
+            k.object = ObjectMotion::Free {
+                r: Matrix3::identity(),
+                t: Vector3::new(-o.centre.x, 0.0, -(0.42 + o.depth / 2.0) - o.centre.z),
+            };
             let mut p = stand;
             p.spine_flex = 0.55 * w;
             p.hip_flex = [0.25 * w; 2];
             k.posture = p;
             let y = -o.height;
             k.contacts = vec![
-                Contact { effector: Effector::LeftHand, point: Vector3::new(o.centre.x + 0.17, y, o.hi.z - 0.08), normal: up, weight: w },
-                Contact { effector: Effector::RightHand, point: Vector3::new(o.centre.x - 0.17, y, o.hi.z - 0.08), normal: up, weight: w },
+                Contact {
+                    effector: Effector::LeftHand,
+                    point: Vector3::new(o.centre.x + 0.17, y, o.hi.z - 0.08),
+                    normal: up,
+                    weight: w,
+                },
+                Contact {
+                    effector: Effector::RightHand,
+                    point: Vector3::new(o.centre.x - 0.17, y, o.hi.z - 0.08),
+                    normal: up,
+                    weight: w,
+                },
             ];
         }
         Behaviour::Free => {
-            k.object = ObjectMotion::Free { r: yaw(0.4), t: Vector3::new(0.55 - o.centre.x, 0.0, -0.35 - o.centre.z) };
+            k.object = ObjectMotion::Free {
+                r: yaw(0.4),
+                t: Vector3::new(0.55 - o.centre.x, 0.0, -0.35 - o.centre.z),
+            };
             let mut p = stand;
             p.shoulder_down = [1.25 - 0.9 * bump(s, 0.2, 0.4, 0.6, 0.8), 1.25];
             p.elbow_flex = [0.25 + 0.8 * (3.0 * t).sin().abs() * bump(s, 0.2, 0.4, 0.6, 0.8), 0.25];

@@ -114,10 +114,7 @@ pub fn check_name(name: &str) -> Result<()> {
     if OBJECT_NAMES.contains(&name) {
         Ok(())
     } else {
-        Err(SynthError::Arg(format!(
-            "unknown object `{name}`; known: {}",
-            OBJECT_NAMES.join(", ")
-        )))
+        Err(SynthError::Arg(format!("unknown object `{name}`; known: {}", OBJECT_NAMES.join(", "))))
     }
 }
 
@@ -199,7 +196,11 @@ mod tests {
                 hi[k] = hi[k].max(v[k]);
             }
         }
-        assert!(hi[1].abs() < 2e-3, "{name} must stand on y = 0 (within 2 mm: polygonal tubes), lowest point {}", hi[1]);
+        assert!(
+            hi[1].abs() < 2e-3,
+            "{name} must stand on y = 0 (within 2 mm: polygonal tubes), lowest point {}",
+            hi[1]
+        );
         [0, 1, 2].map(|k| hi[k] - lo[k])
     }
 
