@@ -84,9 +84,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("{}", report.markdown());
     println!("      metrics: {}", metrics.display());
 
-    println!(
-        "[4/4] pictures: not built yet (the eval crate has no render function yet), so none are drawn."
-    );
+    println!("[4/4] drawing overlays (4 views + side view, prediction above ground truth) ...");
+    let pictures = args.out.join("pictures");
+    let mut drawn = Vec::new();
+    for name in &capture.sequences {
+        let seq = capture.sequence(name)?;
+        let body = behave_body::open::load(seq.gender())?;
+        let template = capture.template(seq.object()).ok();
+        // The first, middle and last frames.
+        let n = seq.frames.len();
+        let mut picks = vec![0, n / 2, n.saturating_sub(1)];
+        picks.dedup();
+        for k in picks.into_iter().filter(|&k| k < n) {
+            let frame = seq.frame(&seq.frames[k]);
+            let img = behave_eval::render::render_frame(
+                &seq, &frame, &body, template.as_ref(), &recon, "fit-input", "fit-input", true,
+            )
+            .map_err(|e| anyhow::anyhow!("rendering {}/{}: {e}", seq.name, frame.name))?;
+            let path = pictures.join(format!("{}_{}.png", seq.name, frame.name));
+            let mut bytes = std::io::Cursor::new(Vec::new());
+            img.write_to(&mut bytes, image::ImageFormat::Png)?;
+            behave_jobs::atomic_write(&path, bytes.get_ref())?;
+            drawn.push(path);
+        }
+    }
+    let curves = pictures.join("frame_errors.png");
+    behave_jobs::atomic_write(&curves, &behave_eval::plot::frame_curves_png(&report))?;
+    for p in &drawn {
+        println!("      {}", p.display());
+    }
+    println!("      {} (per-frame v2v: body blue, object orange; light = world frame)", curves.display());
     println!("done in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -7,7 +7,11 @@
 //! parameters are posed through the body model (`pose` of 72 or 156 values is adapted to the
 //! model's layout) or through the object template. Ground truth comes from the dataset frame's
 //! `person/fit02` and `<cat>/fit01` in the same way. A dataset's own ground truth can be scored as
-//! a prediction (`--pred DATASET/sequences --fit fit02 --obj-fit fit01`).
+//! a prediction (`--pred DATASET/sequences --fit fit02 --obj-fit fit01`). Frames without a
+//! per-frame prediction are looked up in the sequence's 30 fps parameter files
+//! `PRED/<seq>/smpl_fit_all.npz` + `object_fit_all.npz` (rows matched by `frame_times`).
+//! Contacts are scored when a predicted `<cat>_fit_contact.npz` lies next to the predicted object
+//! fit ([`crate::contact`]); the window protocol adds the acceleration error per sequence.
 //!
 //! Frames without a prediction are counted as missing; unreadable or inconsistent predictions
 //! (wrong vertex counts, NaNs) are recorded per frame as failures. Neither is silently skipped.
@@ -337,7 +341,10 @@ fn load_frame(
         Ok(None) => match npz {
             Ok(Some(fits)) => match fits.meshes(&f.name, body, template) {
                 Ok(Some(p)) => return (rec, Some((p, gt))),
-                Ok(None) => fail("missing", format!("no prediction in {} nor a row in its 30 fps files", dir.display())),
+                Ok(None) => fail(
+                    "missing",
+                    format!("no prediction in {} nor a row in its 30 fps files", dir.display()),
+                ),
                 Err(e) => fail("failed", e),
             },
             Ok(None) => fail("missing", format!("no prediction in {}", dir.display())),

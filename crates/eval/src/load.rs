@@ -138,7 +138,9 @@ impl SeqPrediction {
         let (sp, op) = (dir.join(SMPL_FIT_ALL), dir.join(OBJECT_FIT_ALL));
         match (sp.is_file(), op.is_file()) {
             (false, false) => return Ok(None),
-            (true, false) => return Err(format!("{}: no {OBJECT_FIT_ALL} beside it", sp.display())),
+            (true, false) => {
+                return Err(format!("{}: no {OBJECT_FIT_ALL} beside it", sp.display()));
+            }
             (false, true) => return Err(format!("{}: no {SMPL_FIT_ALL} beside it", op.display())),
             (true, true) => {}
         }
@@ -159,10 +161,18 @@ impl SeqPrediction {
         template: Option<&ObjectTemplate>,
     ) -> Result<Option<FrameMeshes>, String> {
         let Some((params, pose)) = self.rows.get(frame) else { return Ok(None) };
-        let posed = body.forward(&params_for_body(body, params)).map_err(|e| format!("smpl_fit_all {frame}: {e}"))?;
-        let t = template.ok_or_else(|| format!("object_fit_all {frame}: no object template to pose"))?;
+        let posed = body
+            .forward(&params_for_body(body, params))
+            .map_err(|e| format!("smpl_fit_all {frame}: {e}"))?;
+        let t = template
+            .ok_or_else(|| format!("object_fit_all {frame}: no object template to pose"))?;
         let m = FrameMeshes { body: body.mesh(&posed), object: t.posed(pose) };
-        if m.body.vertices.iter().chain(&m.object.vertices).any(|v| !v.iter().all(|c| c.is_finite())) {
+        if m.body
+            .vertices
+            .iter()
+            .chain(&m.object.vertices)
+            .any(|v| !v.iter().all(|c| c.is_finite()))
+        {
             return Err(format!("{frame}: non-finite vertices from the 30 fps parameters"));
         }
         Ok(Some(m))

@@ -78,7 +78,9 @@ fn axes(img: &mut RgbImage, ymax: f64) -> Frame {
     for k in 0..=4 {
         let y = f.y1 - (f.y1 - f.y0) * k / 4;
         line(img, (f.x0, y), (f.x1, y), GREY);
-        text(img, 4, y - 5, &format!("{:.1}", f.ymax * k as f64 / 4.0), BLACK);
+        let v = f.ymax * k as f64 / 4.0;
+        let label = if f.ymax < 10.0 { format!("{v:.2}") } else { format!("{v:.1}") };
+        text(img, 4, y - 5, &label, BLACK);
     }
     line(img, (f.x0, f.y1), (f.x1, f.y1), BLACK);
     line(img, (f.x0, f.y0), (f.x0, f.y1), BLACK);

@@ -225,3 +225,45 @@ fn contacts_are_scored_by_two_cm_matching() {
     assert!(j["overall"]["contact"]["f1"].is_number());
     assert!(ok_frames(&r).len() == 4);
 }
+
+#[test]
+fn parameter_only_predictions_pkl_and_30fps_npz() {
+    use behave_data::write::{write_object_fit_all, write_smpl_fit_all};
+    use behave_data::{Capture, ObjectFitAll, SmplFitAll};
+    let fx = Fixture::new();
+    let seq = Capture::open(&fx.root).unwrap().sequence(SEQ).unwrap();
+    let pred = fx._dir.path().join("pred");
+    // Frame 0: only the pkls (posed through the open body and the template).
+    let src = fx.frame(0);
+    let dst = pred.join(SEQ).join(FRAMES[0]);
+    for (from, to) in [
+        (src.person_fit_pkl(), dst.join("person/ours/person_fit.pkl")),
+        (src.object_fit_pkl(OBJ), dst.join(format!("{OBJ}/ours/{OBJ}_fit.pkl"))),
+    ] {
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        std::fs::copy(from, to).unwrap();
+    }
+    // Frames 1 and 2 from the 30 fps files; frame 3 has no row.
+    let frames: Vec<String> = FRAMES[1..3].iter().map(|s| s.to_string()).collect();
+    let params = frames.iter().map(|f| seq.frame(f).person_fit().unwrap()).collect();
+    let poses = frames.iter().map(|f| seq.frame(f).object_fit().unwrap()).collect();
+    let sd = pred.join(SEQ);
+    write_smpl_fit_all(
+        &sd,
+        &SmplFitAll { frame_times: frames.clone(), params, gender: seq.gender() },
+    )
+    .unwrap();
+    write_object_fit_all(&sd, &ObjectFitAll { frame_times: frames, poses }).unwrap();
+    let r = evaluate(&config(&fx, &pred, "ours")).unwrap();
+    let st: Vec<&str> = r.per_frame.iter().map(|f| f.status.as_str()).collect();
+    assert_eq!(st, ["ok", "ok", "ok", "missing"], "{:?}", r.per_frame);
+    // float32 parameters: agreement to well under a millimetre.
+    let o = &r.overall;
+    assert!(o.smpl_v2v_cm.unaligned.mean < 0.01 && o.obj_v2v_cm.unaligned.mean < 0.01, "{o:?}");
+    // One of the two 30 fps files alone is an error for the frames without a per-frame prediction.
+    std::fs::remove_file(sd.join("object_fit_all.npz")).unwrap();
+    let r = evaluate(&config(&fx, &pred, "ours")).unwrap();
+    assert_eq!(r.per_frame[1].status, "failed");
+    assert!(r.per_frame[1].reason.as_deref().unwrap().contains("object_fit_all.npz"));
+    assert_eq!(r.per_frame[0].status, "ok");
+}

@@ -102,16 +102,29 @@ fn body_pixels_are_coloured_where_the_body_projects() {
 #[test]
 fn plots_of_a_report_are_pngs() {
     let fx = Fixture::new();
-    let mut cfg = behave_eval::EvalConfig::new(fx.sequences(), &fx.root, "fit02");
-    cfg.obj_fit = Some("fit01".into());
+    // Object 5 cm off in every frame: the unaligned object curve and the object bar are drawn.
+    let pred = fx._dir.path().join("pred");
+    for (i, f) in FRAMES.iter().enumerate() {
+        let mut obj = fx.gt_object[i].clone();
+        obj.vertices.iter_mut().for_each(|v| v[1] += 0.05);
+        write_prediction(&pred, f, "ours", &fx.gt_body[i], &obj);
+    }
+    let mut cfg = behave_eval::EvalConfig::new(&pred, &fx.root, "ours");
     cfg.chamfer_samples = 200;
     let r = behave_eval::evaluate(&cfg).unwrap();
     let json = serde_json::to_string(&r).unwrap();
     let back: behave_eval::Report = serde_json::from_str(&json).unwrap();
+    // Orange-ish pixels (object series) well above the x axis (y = 330): red high, blue low.
+    let orange = |img: &image::RgbImage| {
+        img.enumerate_pixels()
+            .filter(|(_, y, p)| *y < 300 && p[0] > 200 && p[2] < 160 && p[1] > 100)
+            .count()
+    };
     for png in
         [behave_eval::plot::frame_curves_png(&back), behave_eval::plot::object_bars_png(&back)]
     {
         let img = image::load_from_memory(&png).unwrap().to_rgb8();
         assert_eq!((img.width(), img.height()), (900, 360));
+        assert!(orange(&img) > 50, "{}", orange(&img));
     }
 }
