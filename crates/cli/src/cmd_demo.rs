@@ -98,7 +98,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         for k in picks.into_iter().filter(|&k| k < n) {
             let frame = seq.frame(&seq.frames[k]);
             let img = behave_eval::render::render_frame(
-                &seq, &frame, &body, template.as_ref(), &recon, "fit-input", "fit-input", true,
+                &seq,
+                &frame,
+                &body,
+                template.as_ref(),
+                &recon,
+                "fit-input",
+                "fit-input",
+                true,
             )
             .map_err(|e| anyhow::anyhow!("rendering {}/{}: {e}", seq.name, frame.name))?;
             let path = pictures.join(format!("{}_{}.png", seq.name, frame.name));
@@ -113,7 +120,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for p in &drawn {
         println!("      {}", p.display());
     }
-    println!("      {} (per-frame v2v: body blue, object orange; light = world frame)", curves.display());
+    println!(
+        "      {} (per-frame v2v: body blue, object orange; light = world frame)",
+        curves.display()
+    );
     println!("done in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -46,7 +46,11 @@ pub fn trilinear(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
                 base[(bi * n + i) * 3 + a] = lo[a] as f32;
             }
             for k in 0..8 {
-                let idx = [lo[0] + ((k >> 2) & 1) as i64, lo[1] + ((k >> 1) & 1) as i64, lo[2] + (k & 1) as i64];
+                let idx = [
+                    lo[0] + ((k >> 2) & 1) as i64,
+                    lo[1] + ((k >> 1) & 1) as i64,
+                    lo[2] + (k & 1) as i64,
+                ];
                 let inside = finite && (0..3).all(|a| idx[a] >= 0 && idx[a] < sizes[a] as i64);
                 let o = (bi * n + i) * 8 + k;
                 if inside {
@@ -124,7 +128,8 @@ fn trilinear_host(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
                 let off = [(k >> 2) & 1, (k >> 1) & 1, k & 1];
                 let idx = [lo[0] + off[0] as i64, lo[1] + off[1] as i64, lo[2] + off[2] as i64];
                 if (0..3).all(|a| idx[a] >= 0 && idx[a] < sizes[a] as i64) {
-                    let w: f32 = (0..3).map(|a| if off[a] == 1 { fr[a] } else { 1.0 - fr[a] }).product();
+                    let w: f32 =
+                        (0..3).map(|a| if off[a] == 1 { fr[a] } else { 1.0 - fr[a] }).product();
                     *o = (((idx[0] as usize * sy) + idx[1] as usize) * sz + idx[2] as usize, w);
                 }
             }
@@ -203,10 +208,14 @@ mod tests {
     #[test]
     fn host_path_equals_tensor_path() {
         let r = [5usize, 4, 6];
-        let vals: Vec<f32> = (0..2 * r[0] * r[1] * r[2]).map(|i| ((i * 13 % 7) as f32 * 0.7).cos()).collect();
+        let vals: Vec<f32> =
+            (0..2 * r[0] * r[1] * r[2]).map(|i| ((i * 13 % 7) as f32 * 0.7).cos()).collect();
         let pts: Vec<f32> = (0..3 * 40).map(|i| ((i * 31 % 17) as f32 / 8.0 - 1.05)).collect();
         let run = |device: &Device| -> Vec<f32> {
-            let f = Tensor::<5>::from_data(TensorData::new(vals.clone(), [1, 2, r[0], r[1], r[2]]), device);
+            let f = Tensor::<5>::from_data(
+                TensorData::new(vals.clone(), [1, 2, r[0], r[1], r[2]]),
+                device,
+            );
             let q = Tensor::<3>::from_data(TensorData::new(pts.clone(), [1, 40, 3]), device);
             trilinear(f, q).into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
         };
