@@ -210,7 +210,7 @@ mod tests {
         let r = [5usize, 4, 6];
         let vals: Vec<f32> =
             (0..2 * r[0] * r[1] * r[2]).map(|i| ((i * 13 % 7) as f32 * 0.7).cos()).collect();
-        let pts: Vec<f32> = (0..3 * 40).map(|i| ((i * 31 % 17) as f32 / 8.0 - 1.05)).collect();
+        let pts: Vec<f32> = (0..3 * 40).map(|i| (i * 31 % 17) as f32 / 8.0 - 1.05).collect();
         let run = |device: &Device| -> Vec<f32> {
             let f = Tensor::<5>::from_data(
                 TensorData::new(vals.clone(), [1, 2, r[0], r[1], r[2]]),

@@ -11,37 +11,7 @@ use crate::objects::prims::{Surface, lathe, sphere, y_to};
 use behave_body::{Body, BodyKind, Gender, KeypointSource};
 use nalgebra::Vector3;
 
-/// SMPL's kinematic tree (reference `body_models.md` §1.8).
-pub const SMPL_PARENTS: [i32; 24] =
-    [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21];
-
-/// SMPL's joint names.
-pub const SMPL_JOINT_NAMES: [&str; 24] = [
-    "pelvis",
-    "left_hip",
-    "right_hip",
-    "spine1",
-    "left_knee",
-    "right_knee",
-    "spine2",
-    "left_ankle",
-    "right_ankle",
-    "spine3",
-    "left_foot",
-    "right_foot",
-    "neck",
-    "left_collar",
-    "right_collar",
-    "head",
-    "left_shoulder",
-    "right_shoulder",
-    "left_elbow",
-    "right_elbow",
-    "left_wrist",
-    "right_wrist",
-    "left_hand",
-    "right_hand",
-];
+pub use behave_body::smpl_tree::{SMPL_JOINT_NAMES, SMPL_PARENTS};
 
 /// Rest joint positions (metres, SMPL frame), roughly SMPL's male template.
 const JOINTS: [[f64; 3]; 24] = [

@@ -6,37 +6,7 @@ use super::error::{OpenError, Result};
 use super::wheel::{BaseMesh, HeadStrategy, RigBone};
 use std::collections::BTreeMap;
 
-/// SMPL's kinematic tree (parent per joint).
-pub const SMPL_PARENTS: [i32; 24] =
-    [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21];
-
-/// SMPL's joint names, in joint order.
-pub const SMPL_JOINT_NAMES: [&str; 24] = [
-    "pelvis",
-    "left_hip",
-    "right_hip",
-    "spine1",
-    "left_knee",
-    "right_knee",
-    "spine2",
-    "left_ankle",
-    "right_ankle",
-    "spine3",
-    "left_foot",
-    "right_foot",
-    "neck",
-    "left_collar",
-    "right_collar",
-    "head",
-    "left_shoulder",
-    "right_shoulder",
-    "left_elbow",
-    "right_elbow",
-    "left_wrist",
-    "right_wrist",
-    "left_hand",
-    "right_hand",
-];
+pub use crate::smpl_tree::{SMPL_JOINT_NAMES, SMPL_PARENTS};
 
 /// The `cmu_mb` bone whose head is each SMPL joint.
 pub const SMPL_FROM_CMU: [&str; 24] = [
