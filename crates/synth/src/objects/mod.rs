@@ -42,29 +42,8 @@ pub mod prims;
 use crate::error::{Result, SynthError};
 use behave_geom::TriMesh;
 
-/// The 20 BEHAVE object names (reference `behave_format.md` §1.2).
-pub const OBJECT_NAMES: [&str; 20] = [
-    "backpack",
-    "basketball",
-    "boxlarge",
-    "boxlong",
-    "boxmedium",
-    "boxsmall",
-    "boxtiny",
-    "chairblack",
-    "chairwood",
-    "keyboard",
-    "monitor",
-    "plasticcontainer",
-    "stool",
-    "suitcase",
-    "tablesmall",
-    "tablesquare",
-    "toolbox",
-    "trashbin",
-    "yogaball",
-    "yogamat",
-];
+/// The 20 BEHAVE object names (the data crate's list, reference `behave_format.md` §1.2).
+pub use behave_data::layout::OBJECT_NAMES;
 
 /// A mesh with one part id per face.
 #[derive(Debug, Clone, PartialEq)]
