@@ -1,7 +1,8 @@
 //! `behave demo`: the README's main job. Simulates a small capture (one test sequence on Date03,
 //! 10 frames, 4 views, 640×480, the simulator's default sensor noise), tracks it with the best
-//! method available (`fit-input`), evaluates it with the eval crate, and prints the metrics.
-//! Stages that are not built yet are named plainly; no numbers are invented.
+//! method available (`fit-input`), evaluates it with the eval crate (BEHAVE protocol), prints the
+//! metrics table, and draws overlays of the first, middle and last frames plus a per-frame error
+//! plot into `<out>/pictures/`.
 
 use std::time::Instant;
 
