@@ -7,29 +7,8 @@
 
 use behave_geom::nalgebra::Vector3;
 use behave_geom::spatial::shapes;
-use behave_geom::timing::median_secs;
+use behave_geom::timing::measure;
 use behave_geom::{Camera, Intrinsics, Rigid, raster};
-
-/// Process CPU seconds (user + system) so far; 0 where `/proc` is unavailable.
-fn cpu_secs() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
-    // Field 3 (state) is index 0 here, so utime (14) and stime (15) are indices 11 and 12.
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
-    (tick(11) + tick(12)) / 100.0
-}
-
-/// Prints (median wall, CPU per run) of `f`, in ms.
-fn measure(what: &str, iters: usize, mut f: impl FnMut()) {
-    let wall = median_secs(iters, &mut f) * 1e3;
-    let c0 = cpu_secs();
-    for _ in 0..iters {
-        f();
-    }
-    let cpu = (cpu_secs() - c0) / iters as f64 * 1e3;
-    println!("  {what:<40} median {wall:8.3} ms   cpu/run {cpu:8.2} ms");
-}
 
 fn main() {
     let mesh = shapes::uv_sphere([0.05, -0.02, 2.0], 0.35, 100, 140);

@@ -20,6 +20,29 @@ pub fn median_secs(iters: usize, mut f: impl FnMut()) -> f64 {
     if n % 2 == 1 { times[n / 2] } else { 0.5 * (times[n / 2 - 1] + times[n / 2]) }
 }
 
+/// Process CPU seconds (user + system, all threads) so far; 0 where `/proc` is unavailable.
+pub fn cpu_secs() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    // Field 3 (state) is index 0 here, so utime (14) and stime (15) are indices 11 and 12.
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// Prints and returns (median wall time, CPU time per run) of `f` in milliseconds: the median
+/// as [`median_secs`], then `iters` more runs for the process CPU time.
+pub fn measure(what: &str, iters: usize, mut f: impl FnMut()) -> (f64, f64) {
+    let wall = median_secs(iters, &mut f) * 1e3;
+    let c0 = cpu_secs();
+    for _ in 0..iters.max(1) {
+        f();
+    }
+    let cpu = (cpu_secs() - c0) / iters.max(1) as f64 * 1e3;
+    println!("  {what:<42} median {wall:8.3} ms   cpu/run {cpu:8.2} ms");
+    (wall, cpu)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
