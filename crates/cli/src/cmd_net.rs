@@ -37,6 +37,9 @@ pub struct TrainArgs {
     /// Body model of the fits: `open`, `open-male`, `open-female` or a model file.
     #[arg(long, default_value = "open")]
     pub model: String,
+    /// Compute device: `flex` (CPU) or `wgpu` (GPU; needs a build with `--features wgpu`).
+    #[arg(long, default_value = "flex")]
+    pub device: String,
 }
 
 /// Runs `behave train`.
@@ -70,6 +73,8 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     cfg.points_per_sample = a.points;
     cfg.learning_rate = a.lr;
     cfg.seed = a.seed;
+    cfg.device = a.device.clone();
+    behave_net::device::by_name(&cfg.device)?;
     let steps = (a.epochs * train_set.len().div_ceil(cfg.batch_size)) as u64;
     let pb = behave_jobs::progress::bar(steps, "train");
     let started = std::time::Instant::now();

@@ -38,14 +38,17 @@ impl NetConfig {
         }
     }
 
-    /// The CPU default: 64³ input and about half the channels.
+    /// The CPU default: 64³ input, half of `paper`'s channels in the three coarse stages and a
+    /// quarter in the two full-resolution stages (where a CPU spends its time), decoders a quarter
+    /// as wide. Sized so that one frame with 30k queries runs in about a second on 2 cores and
+    /// training fits in CPU hours (see BENCHMARKS.md and MODEL_CARD.md).
     pub fn lite() -> Self {
         NetConfig {
             name: "lite".into(),
             resolution: 64,
-            channels: [16, 32, 32, 64, 64],
-            hidden: 128,
-            corr_hidden: 16,
+            channels: [8, 16, 32, 32, 64],
+            hidden: 64,
+            corr_hidden: 8,
             ..Self::paper()
         }
     }

@@ -30,3 +30,4 @@ pub mod predict;
 pub use predict::{Predictions, Predictor};
 pub mod dataset;
 pub mod metrics;
+pub mod device;

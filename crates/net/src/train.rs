@@ -45,6 +45,13 @@ pub struct TrainConfig {
     pub dropout: f32,
     /// Gaussian jitter of observed points, metres.
     pub noise: f32,
+    /// Compute device by name ([`crate::device::by_name`]: `flex` or, with the `wgpu` feature, `wgpu`).
+    #[serde(default = "default_device")]
+    pub device: String,
+}
+
+fn default_device() -> String {
+    "flex".into()
 }
 
 impl TrainConfig {
@@ -61,6 +68,7 @@ impl TrainConfig {
             max_rotation: std::f32::consts::PI,
             dropout: 0.1,
             noise: 0.003,
+            device: default_device(),
         }
     }
 }
@@ -102,7 +110,7 @@ pub fn train(
     if train_set.is_empty() {
         return Err(NetError::Data("no training samples".into()));
     }
-    let device = Device::flex().autodiff();
+    let device = crate::device::by_name(&cfg.device)?.autodiff();
     device.seed(cfg.seed);
     let state_path = run_dir.join("train_state.json");
     let model_path = run_dir.join("model.bpk");
@@ -189,7 +197,7 @@ pub fn validate(
     if val_set.is_empty() {
         return Ok(None);
     }
-    let device = Device::flex();
+    let device = crate::device::by_name(&cfg.device)?;
     let eval_net = net.valid();
     let mut sum = 0.0f64;
     for (i, s) in val_set.iter().enumerate() {
