@@ -147,6 +147,97 @@ fn trilinear_host(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
     Tensor::from_data(TensorData::new(out, [b, c, n]), &device)
 }
 
+/// A feature grid on the host, channel-last with a one-voxel zero border: channel `c` of grid
+/// point `(x, y, z)` (grid dims `[X, Y, Z]`) is at `(((x+1)(Y+2) + y+1)(Z+2) + z+1)·C + c`. The
+/// border reads as the convolutions' zero padding and as trilinear sampling's zeros just outside
+/// the grid; [`Volume::SLACK`] trailing zero voxels let the kernels read whole register blocks.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Volume {
+    /// Grid points per axis (without the border).
+    pub(crate) dims: [usize; 3],
+    /// Channels per grid point.
+    pub(crate) channels: usize,
+    /// The values (border and slack included).
+    pub(crate) data: Vec<f32>,
+}
+
+impl Volume {
+    /// Zero voxels after the padded grid.
+    pub(crate) const SLACK: usize = 32;
+
+    /// A zero volume.
+    pub(crate) fn zeros(dims: [usize; 3], channels: usize) -> Volume {
+        let p = dims.map(|d| d + 2);
+        Volume { dims, channels, data: vec![0.0; (p[0] * p[1] * p[2] + Self::SLACK) * channels] }
+    }
+
+    /// Dims with the border.
+    pub(crate) fn padded_dims(&self) -> [usize; 3] {
+        self.dims.map(|d| d + 2)
+    }
+
+    /// Floats in the padded grid (without the slack).
+    pub(crate) fn padded_len(&self) -> usize {
+        self.padded_dims().iter().product::<usize>() * self.channels
+    }
+
+    /// Voxel index (in the padded grid) of grid point `(x, y, z)`.
+    pub(crate) fn voxel(&self, p: [usize; 3]) -> usize {
+        ((p[0] + 1) * (self.dims[1] + 2) + p[1] + 1) * (self.dims[2] + 2) + p[2] + 1
+    }
+
+    /// The trilinear corners of the grid-coordinate point `q` (`[-1, 1]³`, the convention of
+    /// [`trilinear`]): padded voxel index and weight; weight 0 (index 0) for corners outside.
+    #[inline]
+    pub(crate) fn corners(&self, q: [f32; 3]) -> [(usize, f32); 8] {
+        let mut out = [(0usize, 0f32); 8];
+        let mut lo = [0i64; 3];
+        let mut w = [[0f32; 2]; 3];
+        for a in 0..3 {
+            // As the tensor path: g = (q + 1)·(R − 1)/2, frac = g − floor(g).
+            let g = (q[a] + 1.0) * ((self.dims[a] as f32 - 1.0) * 0.5);
+            if !g.is_finite() {
+                return out;
+            }
+            let f = g.floor();
+            lo[a] = f as i64;
+            let frac = g - f;
+            w[a] = [-frac + 1.0, frac];
+        }
+        for (k, o) in out.iter_mut().enumerate() {
+            let off = [(k >> 2) & 1, (k >> 1) & 1, k & 1];
+            let idx: [i64; 3] = std::array::from_fn(|a| lo[a] + off[a] as i64);
+            if (0..3).all(|a| idx[a] >= 0 && idx[a] < self.dims[a] as i64) {
+                let weight = w[0][off[0]] * w[1][off[1]] * w[2][off[2]];
+                *o = (self.voxel(idx.map(|i| i as usize)), weight);
+            }
+        }
+        out
+    }
+
+    /// Adds `Σ_k w_k · value(corner_k)` of every channel `c` to `dst[c · stride]`.
+    #[inline]
+    pub(crate) fn sample_into(&self, corners: &[(usize, f32); 8], dst: &mut [f32], stride: usize) {
+        let c = self.channels;
+        let mut acc = [0f32; 64];
+        for chunk in (0..c).step_by(64) {
+            let n = (c - chunk).min(64);
+            acc[..n].fill(0.0);
+            for &(idx, w) in corners {
+                if w != 0.0 {
+                    let src = &self.data[idx * c + chunk..idx * c + chunk + n];
+                    for (a, v) in acc[..n].iter_mut().zip(src) {
+                        *a += w * v;
+                    }
+                }
+            }
+            for (i, a) in acc[..n].iter().enumerate() {
+                dst[(chunk + i) * stride] += a;
+            }
+        }
+    }
+}
+
 /// Replaces non-finite entries by zero (queries with NaN coordinates read zeros).
 trait MaskNonFinite {
     fn mask_fill_nonfinite(self) -> Self;

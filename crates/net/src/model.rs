@@ -6,7 +6,7 @@ use burn::prelude::*;
 use burn::tensor::activation::{relu, softmax};
 
 use crate::config::NetConfig;
-use crate::grid::trilinear;
+use crate::grid::{Volume, trilinear};
 
 /// One encoder stage: two 3×3×3 convolutions (the second strided except in stage 0), ReLU after
 /// each, BatchNorm after the second ReLU (as IPNet/BEHAVE).
@@ -189,4 +189,155 @@ impl HoiNet {
         let feats = self.encode(voxels);
         self.decode(self.point_features(&feats, points))
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Host inference: the same function on plain buffers with SIMD kernels (no autodiff, no tensors).
+// `Predictor` uses this; `HoiNet::forward` stays the reference (tests compare the two).
+// ---------------------------------------------------------------------------------------------
+
+mod kernels;
+pub(crate) use kernels::{Epilogue, Isa, Packed, gemm};
+
+/// A 3×3×3 convolution (padding 1) on the host, weights packed as `[tap][c_in] × c_out`.
+struct HostConv {
+    cout: usize,
+    stride: usize,
+    w: Packed,
+    bias: Vec<f32>,
+}
+
+impl HostConv {
+    fn new(conv: &Conv3d, isa: Isa) -> HostConv {
+        let [cout, cin, kx, ky, kz] = conv.weight.dims();
+        let stride = conv.stride[0];
+        assert!(
+            [kx, ky, kz] == [3, 3, 3]
+                && conv.stride == [stride; 3]
+                && conv.groups == 1
+                && conv.dilation == [1; 3]
+                && conv.padding == PaddingConfig3d::Explicit(1, 1, 1),
+            "host convolution: unsupported layer"
+        );
+        let w = host_vec(conv.weight.val());
+        let packed =
+            Packed::new(27 * cin, cout, isa, |kk, co| w[(co * cin + kk % cin) * 27 + kk / cin]);
+        let bias = conv.bias.as_ref().map(|b| host_vec(b.val())).unwrap_or_else(|| vec![0.0; cout]);
+        HostConv { cout, stride, w: packed, bias }
+    }
+
+    /// Convolves `x`, applying ReLU and then `affine` (per-channel scale, shift) when given.
+    fn forward(&self, x: &Volume, affine: Option<(&[f32], &[f32])>) -> Volume {
+        use rayon::prelude::*;
+        let (s, cin, cout) = (self.stride, x.channels, self.cout);
+        let out = x.dims.map(|d| (d - 1) / s + 1);
+        let mut y = Volume::zeros(out, cout);
+        let [_, xp1, xp2] = x.padded_dims();
+        let [_, yp1, yp2] = y.padded_dims();
+        let ep = Epilogue { bias: Some(&self.bias), relu: true, affine, ..Epilogue::default() };
+        let rows = y.padded_len();
+        y.data[..rows].par_chunks_mut(yp2 * cout).enumerate().for_each(|(r, row)| {
+            let (pd, ph) = (r / yp1, r % yp1);
+            if pd == 0 || pd > out[0] || ph == 0 || ph > out[1] {
+                return;
+            }
+            // Output (od, oh, ow) reads padded input voxels (od·s + kd, oh·s + kh, ow·s + kw).
+            let (od, oh) = (pd - 1, ph - 1);
+            let mut segs = [(0usize, cin); 27];
+            for (t, seg) in segs.iter_mut().enumerate() {
+                let (kd, kh, kw) = (t / 9, t / 3 % 3, t % 3);
+                seg.0 = (((od * s + kd) * xp1 + oh * s + kh) * xp2 + kw) * cin;
+            }
+            gemm(&x.data, s * cin, &segs, out[2], &self.w, &mut row[cout..], cout, ep);
+        });
+        y
+    }
+}
+
+/// The encoder on the host: per stage the two convolutions and the folded inference BatchNorm.
+pub(crate) struct HostEncoder {
+    stages: Vec<(HostConv, HostConv, Vec<f32>, Vec<f32>)>,
+}
+
+impl HostEncoder {
+    /// Output channels of each stage.
+    pub(crate) fn channels(&self) -> Vec<usize> {
+        self.stages.iter().map(|s| s.1.cout).collect()
+    }
+
+    /// The feature pyramid of the input volume: the input itself, then each stage's output.
+    pub(crate) fn encode(&self, input: Volume) -> Vec<Volume> {
+        let mut feats = vec![input];
+        for (a, b, scale, shift) in &self.stages {
+            let x = a.forward(feats.last().expect("input level"), None);
+            feats.push(b.forward(&x, Some((scale, shift))));
+        }
+        feats
+    }
+}
+
+/// A 1×1 Conv1d layer's weights on the host: `weight[o][i]` over the `cin / groups` inputs of
+/// output `o`'s group.
+pub(crate) struct HostLinear {
+    pub(crate) cin: usize,
+    pub(crate) cout: usize,
+    pub(crate) groups: usize,
+    pub(crate) weight: Vec<f32>,
+    pub(crate) bias: Vec<f32>,
+}
+
+impl HoiNet {
+    /// The encoder's weights for the host kernels (BatchNorm folded to its inference affine map).
+    pub(crate) fn host_encoder(&self, isa: Isa) -> HostEncoder {
+        let stages = self
+            .stages
+            .iter()
+            .map(|s| {
+                let gamma = host_vec(s.norm.gamma.val());
+                let beta = host_vec(s.norm.beta.val());
+                let mean = host_vec(s.norm.running_mean.value());
+                let var = host_vec(s.norm.running_var.value());
+                let eps = s.norm.epsilon as f32;
+                let scale: Vec<f32> =
+                    gamma.iter().zip(&var).map(|(g, v)| g / (v + eps).sqrt()).collect();
+                let shift =
+                    beta.iter().zip(&mean).zip(&scale).map(|((b, m), k)| b - m * k).collect();
+                (HostConv::new(&s.conv_a, isa), HostConv::new(&s.conv_b, isa), scale, shift)
+            })
+            .collect();
+        HostEncoder { stages }
+    }
+
+    /// The decoders' layers (distance, parts, correspondence, orientation) on the host.
+    pub(crate) fn host_decoders(&self) -> [Vec<HostLinear>; 4] {
+        [&self.distance, &self.parts, &self.correspondence, &self.orientation].map(|d| {
+            d.layers
+                .iter()
+                .map(|l| {
+                    let [cout, per_group, _] = l.weight.dims();
+                    let bias = l
+                        .bias
+                        .as_ref()
+                        .map(|b| host_vec(b.val()))
+                        .unwrap_or_else(|| vec![0.0; cout]);
+                    let weight = host_vec(l.weight.val());
+                    HostLinear { cin: per_group * l.groups, cout, groups: l.groups, weight, bias }
+                })
+                .collect()
+        })
+    }
+
+    /// Displacement of the off-centre samples (grid units = metres).
+    pub(crate) fn displacement(&self) -> f32 {
+        self.displacement
+    }
+
+    /// Number of body parts.
+    pub(crate) fn num_parts(&self) -> usize {
+        self.num_parts
+    }
+}
+
+fn host_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().convert::<f32>().try_to_vec::<f32>().expect("float tensor")
 }
