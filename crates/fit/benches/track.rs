@@ -141,6 +141,7 @@ fn main() {
             object: Some(shape.clone()),
             prior: prior.clone(),
             cfg: cfg.clone(),
+            diffused: None,
         };
         let mut prev: Option<FrameFit> = None;
         for s in samples {

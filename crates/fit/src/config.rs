@@ -17,6 +17,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FitError, Result};
+use crate::guidance::NetworkConfig;
 use crate::robust::Loss;
 use crate::solver::SolverConfig;
 
@@ -68,8 +69,39 @@ pub struct Terms {
     pub temporal_body: TermConfig,
     /// Temporal smoothness of the object to the previous frame. Default 0 (off).
     pub temporal_object: TermConfig,
-    /// Settings of further terms by name (the network-guided terms read theirs here).
+    /// Settings of further terms by name: the network-guided terms of the `behave` method
+    /// ([`crate::terms::network`]). Names and defaults (used for any name not given):
+    /// - `network_corr`: observed person point ↔ diffused body at the predicted canonical
+    ///   correspondence (metres, 3-D groups). Default 5e3, Geman–McClure σ = 5 cm.
+    /// - `network_object`: predicted object distance at template samples (metres). Default 5e3,
+    ///   Geman–McClure σ = 5 cm.
+    /// - `network_contact`: predicted contacts pull body and object together (metres, 3-D).
+    ///   Default 0 (off).
+    ///
+    /// The defaults put a 1 cm residual of each term on the scale of the scan terms; they were
+    /// not tuned against a trained network.
     pub extra: BTreeMap<String, TermConfig>,
+}
+
+/// Names of the [`Terms::extra`] terms and their defaults.
+pub const EXTRA_TERMS: [(&str, TermConfig); 3] = [
+    ("network_corr", TermConfig { weight: 5e3, loss: Loss::GemanMcClure { sigma: 0.05 } }),
+    ("network_object", TermConfig { weight: 5e3, loss: Loss::GemanMcClure { sigma: 0.05 } }),
+    ("network_contact", TermConfig { weight: 0.0, loss: Loss::GemanMcClure { sigma: 0.05 } }),
+];
+
+impl Terms {
+    /// The settings of extra term `name`: the configured ones, else the default of
+    /// [`EXTRA_TERMS`] (weight 0 for an unknown name).
+    pub fn extra(&self, name: &str) -> TermConfig {
+        self.extra.get(name).copied().unwrap_or_else(|| {
+            EXTRA_TERMS
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, t)| *t)
+                .unwrap_or(TermConfig { weight: 0.0, loss: Loss::L2 })
+        })
+    }
 }
 
 impl Default for Terms {
@@ -138,6 +170,8 @@ pub struct FitConfig {
     pub init: InitConfig,
     /// Data sub-sampling.
     pub sampling: SamplingConfig,
+    /// Network queries and guidance of the `behave` method.
+    pub network: NetworkConfig,
 }
 
 impl FitConfig {
@@ -183,6 +217,10 @@ impl FitConfig {
             ("temporal_body", t.temporal_body),
             ("temporal_object", t.temporal_object),
         ];
+        if let Some(k) = t.extra.keys().find(|k| !EXTRA_TERMS.iter().any(|(n, _)| n == k)) {
+            let known: Vec<&str> = EXTRA_TERMS.iter().map(|(n, _)| *n).collect();
+            return Err(format!("terms.extra.{k}: unknown term (known: {})", known.join(", ")));
+        }
         let extra = t.extra.iter().map(|(k, v)| (k.as_str(), *v));
         for (name, tc) in named.into_iter().chain(extra) {
             if !(tc.weight.is_finite() && tc.weight >= 0.0) {
@@ -193,7 +231,7 @@ impl FitConfig {
         if self.solver.max_iters == 0 {
             return Err("solver.max_iters must be >= 1".into());
         }
-        Ok(())
+        self.network.validate()
     }
 }
 

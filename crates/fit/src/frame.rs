@@ -7,15 +7,25 @@
 //! are flagged and fitted as far as possible: no person points → keypoints and priors only; no
 //! keypoints → points only (global pose from the point cloud); no object points → the object
 //! keeps its warm pose (or is not fitted).
+//!
+//! With network guidance (`behave` method, [`FrameInput::network`] = [`NetworkInput::Ready`])
+//! the same solves also carry the network-guided terms ([`crate::terms::network`]): the body
+//! correspondence term in the body solve (needs [`Fitter::diffused`]), the predicted object
+//! distance in every object solve, optionally contacts in both, and the rotation implied by the
+//! mean predicted object axes joins the principal-axis hypotheses of a cold start (the lowest
+//! energy wins). When the network could not run ([`NetworkInput::Failed`]) the frame is fitted
+//! with the `fit-input` energies and flagged `no_network`.
 
 use std::sync::Arc;
 
-use nalgebra::Vector3;
+use behave_body::diffused::DiffusedBody;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::config::FitConfig;
 use crate::error::Result;
 use crate::geometry::{ObjectShape, stride_indices};
+use crate::guidance::{Guidance, NetworkInput};
 use crate::init;
 use crate::model::BodyModel;
 use crate::params::{Blocks, State};
@@ -23,6 +33,7 @@ use crate::prior::PosePrior;
 use crate::solver::{Problem, Report, SolverConfig, solve};
 use crate::terms::body_surface::{BodyToScan, ScanToBody};
 use crate::terms::keypoints2d::{Keypoints2d, View};
+use crate::terms::network::{BodyCorrespondence, Contacts, ObjectDistance, template_samples};
 use crate::terms::object::{ObjectToScan, Penetration, ScanToObject};
 use crate::terms::points::Keypoints3d;
 use crate::terms::priors::{JointLimits, PosePriorTerm, ShapePrior, TemporalBody, TemporalObject};
@@ -39,6 +50,17 @@ pub struct FrameInput {
     pub object: Vec<[f64; 3]>,
     /// Cameras with their OpenPose BODY_25 detections (empty keypoints when missing).
     pub views: Vec<View>,
+    /// The network's guidance for this frame (`behave` method), if any.
+    pub network: NetworkInput,
+}
+
+impl FrameInput {
+    fn guidance(&self) -> Option<&Guidance> {
+        match &self.network {
+            NetworkInput::Ready(g) => Some(g),
+            _ => None,
+        }
+    }
 }
 
 /// What was available and what was done for a frame (written to `fit_info.json`).
@@ -52,15 +74,20 @@ pub struct FrameStatus {
     pub keypoints_2d: usize,
     /// Keypoints triangulated.
     pub keypoints_3d: usize,
-    /// Flags: `no_person_points`, `no_object_points`, `no_keypoints`, `body_not_fitted`,
-    /// `object_not_fitted`, `cold_start`, `reinitialised`.
+    /// Person points with network correspondences used by the body solve (`behave` method).
+    #[serde(default)]
+    pub network_points: usize,
+    /// Flags: `no_person_points`, `no_object_points`, `no_keypoints`, `no_network` (the
+    /// network could not run: fitted without its terms), `network` (network terms used),
+    /// `network_rotation` (the object's cold start won with the predicted axes),
+    /// `body_not_fitted`, `object_not_fitted`, `cold_start`, `reinitialised`.
     pub flags: Vec<String>,
 }
 
 impl FrameStatus {
     /// `ok` when no input was missing, else `partial`.
     pub fn summary(&self) -> &'static str {
-        let missing = ["no_person_points", "no_object_points", "no_keypoints"];
+        let missing = ["no_person_points", "no_object_points", "no_keypoints", "no_network"];
         if self.flags.iter().any(|f| missing.contains(&f.as_str())) { "partial" } else { "ok" }
     }
 }
@@ -112,6 +139,9 @@ pub struct Fitter<'a> {
     pub prior: PosePrior,
     /// Weights and caps.
     pub cfg: FitConfig,
+    /// The diffused body of `model` (poses the network's canonical correspondences); without it
+    /// the body correspondence and contact terms are skipped.
+    pub diffused: Option<Arc<DiffusedBody>>,
 }
 
 fn subsample(p: &[[f64; 3]], max: usize) -> Vec<[f64; 3]> {
@@ -119,6 +149,20 @@ fn subsample(p: &[[f64; 3]], max: usize) -> Vec<[f64; 3]> {
 }
 
 impl<'a> Fitter<'a> {
+    /// The body correspondence term (`body` solves) and the contact term (both solves).
+    fn add_network_terms(&self, input: &FrameInput, p: &mut Problem<'a>, body: bool) {
+        let (Some(g), Some(d)) = (input.guidance(), &self.diffused) else { return };
+        let t = &self.cfg.terms;
+        if body && !g.human.is_empty() {
+            let v = self.cfg.network.corr_vector_below;
+            p.add(BodyCorrespondence::new(d.clone(), g.human.clone(), v, t.extra("network_corr")));
+        }
+        if let (Some(o), false) = (&self.object, g.contacts.is_empty()) {
+            let c = g.contacts.clone();
+            p.add(Contacts::new(d.clone(), o.clone(), c, t.extra("network_contact")));
+        }
+    }
+
     fn add_priors(&self, p: &mut Problem<'a>) -> Result<()> {
         let t = &self.cfg.terms;
         p.add(PosePriorTerm::new(&self.prior, self.model.num_joints(), t.pose_prior)?);
@@ -170,6 +214,7 @@ impl<'a> Fitter<'a> {
         if kp.count() > 0 {
             p.add(kp);
         }
+        self.add_network_terms(input, &mut p, true);
         self.add_priors(&mut p)?;
         if let Some(prev) = prev {
             p.add(TemporalBody::new(prev.body.clone(), t.temporal_body));
@@ -206,34 +251,47 @@ impl<'a> Fitter<'a> {
         if body_occludes {
             p.add(Penetration::new(model.clone(), self.model.faces().to_vec(), 300, t.penetration));
         }
+        if let Some(grid) = input.guidance().and_then(|g| g.object_grid.clone()) {
+            let samples = template_samples(model, self.cfg.network.object_samples);
+            p.add(ObjectDistance::new(samples, grid, t.extra("network_object")));
+        }
+        if body_occludes {
+            self.add_network_terms(input, &mut p, false);
+        }
         if let Some(prev) = prev {
             p.add(TemporalObject::new(prev.obj_rot, prev.obj_trans, t.temporal_object));
         }
         Ok(Some(solve(&mut p, state.clone(), &self.solver(iters))?))
     }
 
-    /// Cold object initialisation: every principal-axis hypothesis gets a short solve; the
-    /// lowest cost wins.
+    /// Cold object initialisation: every principal-axis hypothesis (plus, with guidance, the
+    /// rotation of the mean predicted axes) gets a short solve; the lowest cost wins. The flag
+    /// says whether the network's hypothesis won.
     fn init_object(
         &self,
         input: &FrameInput,
         object: &[[f64; 3]],
         state: &State,
-    ) -> Result<Option<(State, Report)>> {
+    ) -> Result<Option<(State, Report, bool)>> {
         let Some(model) = &self.object else { return Ok(None) };
         let (Some((cb, b, vb)), Some((_, a, va))) =
             (init::principal_axes(object), init::principal_axes(&model.vertices))
         else {
             return Ok(None);
         };
-        let mut best: Option<(State, Report)> = None;
-        for r in init::rotation_hypotheses(&a, &va, &b, &vb) {
+        let mut hyps: Vec<(Matrix3<f64>, bool)> =
+            init::rotation_hypotheses(&a, &va, &b, &vb).into_iter().map(|r| (r, false)).collect();
+        if let Some(r) = input.guidance().and_then(|g| g.object_rotation(model)) {
+            hyps.push((r, true));
+        }
+        let mut best: Option<(State, Report, bool)> = None;
+        for (r, from_net) in hyps {
             let mut s = state.clone();
             s.obj_rot = r;
             s.obj_trans = cb;
             if let Some((s1, rep)) = self.fit_object(input, object, &s, false, None, 6)? {
                 if best.as_ref().is_none_or(|b| rep.final_cost < b.1.final_cost) {
-                    best = Some((s1, rep));
+                    best = Some((s1, rep, from_net));
                 }
             }
         }
@@ -291,6 +349,16 @@ impl<'a> Fitter<'a> {
         if person.len() < MIN_POINTS {
             flag("no_person_points");
         }
+        match &input.network {
+            NetworkInput::NotUsed => {}
+            NetworkInput::Failed(_) => flag("no_network"),
+            NetworkInput::Ready(g) => {
+                flag("network");
+                if self.diffused.is_some() {
+                    status.network_points = g.human.len();
+                }
+            }
+        }
         if object.len() < MIN_POINTS {
             flag("no_object_points");
         }
@@ -308,7 +376,15 @@ impl<'a> Fitter<'a> {
         let iters = self.cfg.solver.max_iters;
         let obj = match &prev {
             Some(p) => self.fit_object(input, &object, &state, true, Some(p), iters)?,
-            None => self.init_object(input, &object, &state)?,
+            None => match self.init_object(input, &object, &state)? {
+                Some((s, r, from_net)) => {
+                    if from_net {
+                        status.flags.push("network_rotation".into());
+                    }
+                    Some((s, r))
+                }
+                None => None,
+            },
         };
         let mut object_report = None;
         if let Some((s, r)) = obj {

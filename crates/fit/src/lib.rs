@@ -8,9 +8,10 @@
 //!   ([`robust`]), frozen parameter blocks ([`params`]) and per-term energy reports;
 //! - [`model`]: the [`model::BodyModel`] trait the solver poses, and one shared evaluation
 //!   ([`model::Eval`]) with exact Jacobians;
-//! - [`terms`]: the energies (priors, point targets, ...);
+//! - [`terms`]: the energies (priors, point targets, scan terms, network-guided terms);
 //! - [`prior`]: the pose prior learned from the simulator's training motions;
 //! - [`config`]: weights, losses and caps from TOML/JSON with documented defaults;
+//! - [`guidance`]: the network's per-frame guidance (`behave` method) and its exact-field oracle;
 //! - [`init`]: keypoint triangulation, torso Procrustes, object principal-axis hypotheses;
 //! - [`frame`]: fitting one frame (cold or warm start, re-initialisation, missing inputs);
 //! - [`track`]: the resumable, sharded tracker writing BEHAVE-layout outputs.
@@ -19,6 +20,7 @@ pub mod config;
 pub mod error;
 pub mod frame;
 pub mod geometry;
+pub mod guidance;
 pub mod init;
 pub mod model;
 pub mod params;
@@ -32,6 +34,8 @@ pub mod track;
 mod tests;
 #[cfg(test)]
 mod tests_frame;
+#[cfg(test)]
+mod tests_network;
 #[cfg(test)]
 mod tests_terms;
 #[cfg(test)]

@@ -51,12 +51,14 @@ fn object_pose_recovered_from_clean_cloud_for_every_template() {
                 .into_iter()
                 .map(|c| View { camera: c, keypoints: Vec::new() })
                 .collect(),
+            ..Default::default()
         };
         let fitter = Fitter {
             model: &body,
             object: Some(shape.clone()),
             prior: PosePrior::weak(24),
             cfg: FitConfig::default(),
+            diffused: None,
         };
         let fit = fitter.fit(&input, None).unwrap();
         assert!(fit.status.flags.contains(&"body_not_fitted".to_string()));
@@ -149,16 +151,32 @@ fn frames_with_missing_inputs_are_fitted_as_far_as_possible() {
         solver: SolverConfig { max_iters: 8, ..Default::default() },
         ..Default::default()
     };
-    let fitter = Fitter { model: &body, object: Some(shape), prior: PosePrior::weak(24), cfg };
+    let fitter = Fitter {
+        model: &body,
+        object: Some(shape),
+        prior: PosePrior::weak(24),
+        cfg,
+        diffused: None,
+    };
     let cases = [
         (
             "no object points",
-            FrameInput { person: posed.vertices.clone(), object: vec![], views: kp_views.clone() },
+            FrameInput {
+                person: posed.vertices.clone(),
+                object: vec![],
+                views: kp_views.clone(),
+                ..Default::default()
+            },
             "no_object_points",
         ),
         (
             "no person points",
-            FrameInput { person: vec![], object: obj.clone(), views: kp_views.clone() },
+            FrameInput {
+                person: vec![],
+                object: obj.clone(),
+                views: kp_views.clone(),
+                ..Default::default()
+            },
             "no_person_points",
         ),
         (
@@ -167,10 +185,11 @@ fn frames_with_missing_inputs_are_fitted_as_far_as_possible() {
                 person: posed.vertices.clone(),
                 object: obj.clone(),
                 views: no_kp.clone(),
+                ..Default::default()
             },
             "no_keypoints",
         ),
-        ("nothing", FrameInput { person: vec![], object: vec![], views: no_kp }, "body_not_fitted"),
+        ("nothing", FrameInput { views: no_kp, ..Default::default() }, "body_not_fitted"),
     ];
     for (what, input, flag) in cases {
         let fit = fitter.fit(&input, None).unwrap_or_else(|e| panic!("{what}: {e}"));

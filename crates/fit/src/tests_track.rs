@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use behave_body::Gender;
 use behave_data::write::{
@@ -93,7 +94,7 @@ fn killed_run_resumes_to_identical_outputs_and_bad_frames_are_marked() {
         ..Default::default()
     };
     let opts = TrackOptions {
-        method: "fit-input".into(),
+        method: crate::track::Method::FitInput,
         out: out.clone(),
         force: false,
         cfg,
@@ -152,4 +153,82 @@ fn killed_run_resumes_to_identical_outputs_and_bad_frames_are_marked() {
     for (k, v) in &before {
         assert!(after[k] == *v, "{k} differs after resuming");
     }
+}
+
+/// An untrained `tiny` network: only the plumbing of the `behave` method is under test.
+fn tiny_predictor() -> Arc<behave_net::Predictor> {
+    let cfg = behave_net::NetConfig::tiny();
+    let net = behave_net::HoiNet::new(&cfg, &burn::prelude::Device::flex());
+    Arc::new(behave_net::Predictor::new(&net, cfg))
+}
+
+#[test]
+fn behave_method_tracks_a_simulated_capture_and_degrades_without_person_points() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    let synth = behave_synth::SynthConfig {
+        sequences: 1,
+        frames: 3,
+        width: 320,
+        height: 240,
+        objects: vec!["boxmedium".into()],
+        subjects: vec![3],
+        body: behave_synth::BodyChoice::Capsule,
+        contacts: false,
+        ..Default::default()
+    };
+    let sim = behave_synth::generate(&synth, &data).unwrap();
+    let seq = sim.sequences[0].clone();
+    let capture = Capture::open(&data).unwrap();
+    // Frame 3 gets fused clouds with no person points: the network cannot run there.
+    let s = capture.sequence(&seq).unwrap();
+    let last = s.frame(&s.frames[2]);
+    let folder = last.object_folder();
+    write_mesh(&last.paths.person_cloud(), &TriMesh::point_cloud(vec![], None)).unwrap();
+    let obj = vec![[0.0f32, 0.0, 2.0]; 50];
+    write_mesh(&last.paths.object_cloud(&folder), &TriMesh::point_cloud(obj, None)).unwrap();
+
+    let mut cfg = FitConfig {
+        solver: SolverConfig { max_iters: 5, ..Default::default() },
+        ..Default::default()
+    };
+    cfg.network.diffused_res = 24;
+    // Untrained answers are arbitrary: keep every person point so the term is exercised.
+    cfg.network.max_body_dist = 1e3;
+    cfg.terms.extra.insert(
+        "network_contact".into(),
+        crate::config::TermConfig { weight: 1e3, loss: crate::robust::Loss::L2 },
+    );
+    let out = tmp.path().join("out");
+    let opts = TrackOptions {
+        method: crate::track::Method::Behave(tiny_predictor()),
+        out: out.clone(),
+        force: false,
+        cfg,
+        sequences: None,
+        shard: behave_jobs::Shard::default(),
+    };
+    let body = behave_synth::capsule::capsule_body(Gender::Male);
+    let bodies = crate::track::Bodies::Fixed(body);
+    let r = track(&capture, &bodies, &PosePrior::weak(24), &opts).unwrap();
+    let sum = r[0].as_ref().unwrap();
+    assert_eq!((sum.frames, sum.fitted, sum.failed.len()), (3, 3, 0), "{sum:?}");
+    let info = |k: usize| {
+        let dir = out.join(&seq).join(&s.frames[k]);
+        assert!(dir.join("person/behave/person_fit.pkl").is_file());
+        assert!(dir.join(format!("{folder}/behave/{folder}_fit.ply")).is_file());
+        read_info(&dir.join("person/behave/fit_info.json")).unwrap()
+    };
+    let i0 = info(0);
+    assert_eq!(i0.method, "behave");
+    assert!(i0.fit.status.flags.contains(&"network".to_string()), "{:?}", i0.fit.status.flags);
+    let names: Vec<String> =
+        i0.fit.body_report.as_ref().unwrap().terms.iter().map(|t| t.name.clone()).collect();
+    assert!(names.contains(&"network_corr".to_string()), "{names:?}");
+    assert!(i0.fit.status.network_points > 100, "{}", i0.fit.status.network_points);
+    let i2 = info(2);
+    assert_eq!(i2.status, "partial");
+    assert!(i2.fit.status.flags.contains(&"no_network".to_string()), "{:?}", i2.fit.status.flags);
+    assert!(i2.input_errors.iter().any(|e| e.contains("network")), "{:?}", i2.input_errors);
+    assert!(i2.fit.state().is_finite());
 }

@@ -14,6 +14,13 @@
 //! starts from the previous one. A rerun skips frames whose `fit_info.json` exists (unless
 //! `force`) and warm-starts from the last one written, so a killed run resumes and reproduces
 //! its outputs byte for byte (the solver is deterministic). All writes are atomic.
+//!
+//! Methods ([`Method`]): `fit-input` fits the templates to the input directly; `behave` also
+//! runs the network once per frame ([`crate::guidance::predict`]) and adds the network-guided
+//! terms (the body correspondences are posed by a diffused copy of the sequence's body, built
+//! once per sequence). A frame where the network cannot run is fitted like `fit-input` and
+//! marked `partial` with the flag `no_network` and the reason in `input_errors`. The per-sequence
+//! npz files carry no method name: give each method its own output root.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -30,15 +37,51 @@ use crate::config::FitConfig;
 use crate::error::{FitError, Result};
 use crate::frame::{Fitter, FrameFit, FrameInput};
 use crate::geometry::ObjectShape;
+use crate::guidance::NetworkInput;
 use crate::model::to_params;
 use crate::prior::PosePrior;
 use crate::terms::keypoints2d::View;
 
+/// How frames are fitted.
+#[derive(Clone)]
+pub enum Method {
+    /// `fit-input`: the body and object templates fitted to the lifted clouds and keypoints.
+    FitInput,
+    /// `behave`: `fit-input` plus the network-guided terms, with this network.
+    Behave(Arc<behave_net::Predictor>),
+}
+
+impl Method {
+    /// The method's name, also its output folder under `person/` and `<cat>/`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::FitInput => "fit-input",
+            Method::Behave(_) => "behave",
+        }
+    }
+    /// The network, for `behave`.
+    pub fn predictor(&self) -> Option<&behave_net::Predictor> {
+        match self {
+            Method::FitInput => None,
+            Method::Behave(p) => Some(p),
+        }
+    }
+}
+
+impl std::fmt::Debug for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Method::FitInput => write!(f, "FitInput"),
+            Method::Behave(p) => write!(f, "Behave({})", p.config().name),
+        }
+    }
+}
+
 /// What to track and where to write it.
 #[derive(Debug, Clone)]
 pub struct TrackOptions {
-    /// Method name, the output folder under `person/` and `<cat>/` (e.g. `fit-input`).
-    pub method: String,
+    /// The method (its name is the output folder under `person/` and `<cat>/`).
+    pub method: Method,
     /// Output root.
     pub out: PathBuf,
     /// Refit frames that already have outputs.
@@ -307,12 +350,29 @@ pub fn track_sequence(
     let views: Vec<View> =
         calib.iter().map(|c| View { camera: c.camera.clone(), keypoints: Vec::new() }).collect();
     let lift_cams: Vec<LiftCamera> = calib.iter().map(LiftCamera::new).collect();
-    let fitter =
-        Fitter { model: body, object: object.clone(), prior: prior.clone(), cfg: opts.cfg.clone() };
+    let diffused = match opts.method {
+        Method::FitInput => None,
+        Method::Behave(_) => Some(Arc::new(
+            behave_body::diffused::DiffusedBody::new(
+                body,
+                opts.cfg.network.diffused_res,
+                behave_body::diffused::DEFAULT_MARGIN,
+            )
+            .map_err(|e| FitError::Invalid(format!("{}: diffused body: {e}", seq.name)))?,
+        )),
+    };
+    let fitter = Fitter {
+        model: body,
+        object: object.clone(),
+        prior: prior.clone(),
+        cfg: opts.cfg.clone(),
+        diffused,
+    };
+    let method = opts.method.name();
     let mut prev: Option<FrameFit> = None;
     let mut fits: Vec<(String, FrameFit)> = Vec::new();
     for name in &seq.frames {
-        let paths = OutputPaths::new(&opts.out, &seq.name, name, &cat, &opts.method);
+        let paths = OutputPaths::new(&opts.out, &seq.name, name, &cat, method);
         if !opts.force {
             if let Some(info) = read_info(&paths.info) {
                 summary.resumed += 1;
@@ -323,12 +383,28 @@ pub fn track_sequence(
             }
         }
         let frame = seq.frame(name);
-        let (input, input_errors) = load_input(&frame, &views, &lift_cams, object_box);
+        let (mut input, mut input_errors) = load_input(&frame, &views, &lift_cams, object_box);
+        if let Some(net) = opts.method.predictor() {
+            let cfg = &opts.cfg.network;
+            input.network = match crate::guidance::predict(
+                net,
+                &input.person,
+                &input.object,
+                object.as_deref(),
+                cfg,
+            ) {
+                Ok(g) => NetworkInput::Ready(Arc::new(g)),
+                Err(e) => {
+                    input_errors.push(format!("network: {e}"));
+                    NetworkInput::Failed(e.to_string())
+                }
+            };
+        }
         match fitter.fit(&input, prev.as_ref()) {
             Ok(fit) => {
                 let status = fit.status.summary().to_string();
                 summary.partial += usize::from(status == "partial");
-                let info = FitInfo { status, method: opts.method.clone(), input_errors, fit };
+                let info = FitInfo { status, method: method.to_string(), input_errors, fit };
                 write_frame(&paths, body, object.as_deref(), &info)?;
                 summary.fitted += 1;
                 fits.push((name.clone(), info.fit.clone()));

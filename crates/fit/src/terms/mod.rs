@@ -3,6 +3,7 @@
 
 pub mod body_surface;
 pub mod keypoints2d;
+pub mod network;
 pub mod object;
 pub mod points;
 pub mod priors;

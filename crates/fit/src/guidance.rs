@@ -1,0 +1,531 @@
+//! Network guidance for the `behave` method (BEHAVE's network-guided fitting, reference
+//! `behave_format.md` §6.1): the per-frame data the network-guided terms read, computed once per
+//! frame from one run of the network (never inside the solver).
+//!
+//! One network call per frame answers three query sets together (at most ~30k points):
+//! - observed person points (stride-subsampled to [`NetworkConfig::body_points`]): predicted
+//!   distance to the body, part probabilities and canonical correspondence, for the body
+//!   correspondence term ([`crate::terms::network::BodyCorrespondence`]);
+//! - observed object points (subsampled to [`NetworkConfig::object_points`]): only their
+//!   predicted object distance and axes, for the orientation initialisation;
+//! - the nodes of a regular grid over the object ([`object_box`]): predicted object distance,
+//!   stored as a [`DistanceGrid`] that the object term
+//!   ([`crate::terms::network::ObjectDistance`]) interpolates trilinearly with its gradient.
+//!
+//! The mean predicted object axes over every query point with predicted object distance below
+//! [`NetworkConfig::axes_max_dist`] give the object rotation hypothesis (BEHAVE's rotation
+//! initialisation); query points predicted within [`NetworkConfig::contact_dist`] of both
+//! surfaces are kept as contact candidates.
+//!
+//! The terms take this plain data, not the network, so [`oracle`] can build the same structure
+//! from exact ground-truth fields (tests, upper-bound benchmarks).
+
+use std::sync::Arc;
+
+use behave_geom::TriMesh;
+use behave_geom::spatial::MeshIndex;
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{FitError, Result};
+use crate::geometry::{ObjectShape, stride_indices, to_f32};
+
+/// Settings of the network queries and of the guidance derived from them (`[network]` in a
+/// fitting config). The weights of the network-guided terms are in `terms.extra`
+/// (see [`crate::config::Terms::extra`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NetworkConfig {
+    /// Observed person points queried (and used by the correspondence term). Default 3000.
+    pub body_points: usize,
+    /// Observed object points queried (orientation and contacts only). Default 1000.
+    pub object_points: usize,
+    /// Object distance grid nodes per axis (≥ 2). Default 28 (21952 queries).
+    pub grid_res: usize,
+    /// Margin added around the object grid box on every side, metres. Default 0.05.
+    pub grid_margin: f64,
+    /// Template surface samples in the object distance term. Default 500.
+    pub object_samples: usize,
+    /// Person points whose predicted body distance exceeds this (metres) are not used by the
+    /// correspondence term (the network says they are not on the person). Default 0.1.
+    pub max_body_dist: f64,
+    /// Below this predicted body distance (metres) the correspondence residual is the full 3-D
+    /// offset `p − M(c)`; above, it is `(‖p − M(c)‖ − d) · û` (BEHAVE's `corr`). Default 0.01.
+    pub corr_vector_below: f64,
+    /// Query points predicted closer than this to the object (metres) enter the mean predicted
+    /// axes (BEHAVE: 0.02). Default 0.02.
+    pub axes_max_dist: f64,
+    /// Query points predicted closer than this to both surfaces (metres) are contact candidates
+    /// (BEHAVE's 2 cm rule). Default 0.02.
+    pub contact_dist: f64,
+    /// Resolution of the diffused body (nodes per axis) used to pose canonical correspondences.
+    /// Default 64 (BEHAVE's `VolumetricSMPL`).
+    pub diffused_res: usize,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        NetworkConfig {
+            body_points: 3000,
+            object_points: 1000,
+            grid_res: 28,
+            grid_margin: 0.05,
+            object_samples: 500,
+            max_body_dist: 0.1,
+            corr_vector_below: 0.01,
+            axes_max_dist: 0.02,
+            contact_dist: 0.02,
+            diffused_res: 64,
+        }
+    }
+}
+
+impl NetworkConfig {
+    /// Checks ranges; the message names the field.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if !(2..=128).contains(&self.grid_res) {
+            return Err(format!("network.grid_res must be in 2..=128, got {}", self.grid_res));
+        }
+        if !(2..=256).contains(&self.diffused_res) {
+            return Err(format!(
+                "network.diffused_res must be in 2..=256, got {}",
+                self.diffused_res
+            ));
+        }
+        let named = [
+            ("grid_margin", self.grid_margin),
+            ("max_body_dist", self.max_body_dist),
+            ("corr_vector_below", self.corr_vector_below),
+            ("axes_max_dist", self.axes_max_dist),
+            ("contact_dist", self.contact_dist),
+        ];
+        for (name, v) in named {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("network.{name} must be finite and >= 0, got {v}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A regular grid of scalar values (the predicted unsigned distance to the object, metres) with
+/// trilinear interpolation and its exact spatial gradient. Node `(i, j, k)` sits at
+/// `min + (i, j, k) ∘ step` and is stored at `(i · res[1] + j) · res[2] + k`.
+///
+/// Outside the grid the value continues as `g(clamp(p)) + ‖p − clamp(p)‖`, so points that
+/// left the box are pulled back towards it with unit slope.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistanceGrid {
+    min: [f64; 3],
+    step: [f64; 3],
+    res: [usize; 3],
+    values: Vec<f64>,
+}
+
+impl DistanceGrid {
+    /// A grid from its first node, spacing, nodes per axis and values. Errors on fewer than 2
+    /// nodes per axis, a non-positive or non-finite spacing, a wrong value count, or a
+    /// non-finite value (the index of the first one is named).
+    pub fn new(min: [f64; 3], step: [f64; 3], res: [usize; 3], values: Vec<f64>) -> Result<Self> {
+        if res.iter().any(|&r| r < 2) {
+            return Err(FitError::Invalid(format!("distance grid: {res:?} nodes, need >= 2")));
+        }
+        if step.iter().chain(&min).any(|x| !x.is_finite()) || step.iter().any(|&s| s <= 0.0) {
+            return Err(FitError::Invalid(format!("distance grid: bad box {min:?} step {step:?}")));
+        }
+        let n = res[0] * res[1] * res[2];
+        if values.len() != n {
+            return Err(FitError::Invalid(format!(
+                "distance grid: {} values for {n} nodes",
+                values.len()
+            )));
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(FitError::Invalid(format!("distance grid: value {i} is not finite")));
+        }
+        Ok(DistanceGrid { min, step, res, values })
+    }
+
+    /// The node positions of a `res`³ grid spanning `[lo, hi]` (metres), in storage order.
+    pub fn nodes_of(lo: [f64; 3], hi: [f64; 3], res: usize) -> ([f64; 3], Vec<[f64; 3]>) {
+        let r = res.max(2);
+        let step: [f64; 3] = std::array::from_fn(|a| ((hi[a] - lo[a]) / (r - 1) as f64).max(1e-6));
+        let mut nodes = Vec::with_capacity(r * r * r);
+        for i in 0..r {
+            for j in 0..r {
+                for k in 0..r {
+                    nodes.push([
+                        lo[0] + i as f64 * step[0],
+                        lo[1] + j as f64 * step[1],
+                        lo[2] + k as f64 * step[2],
+                    ]);
+                }
+            }
+        }
+        (step, nodes)
+    }
+
+    /// The value at `p` and its gradient `∂g/∂p` (see the type docs).
+    pub fn sample(&self, p: &[f64; 3]) -> (f64, [f64; 3]) {
+        let mut base = [0usize; 3];
+        let mut frac = [0.0f64; 3];
+        let mut out = [0.0f64; 3];
+        let mut inside = [true; 3];
+        for a in 0..3 {
+            let top = (self.res[a] - 1) as f64;
+            let u = (p[a] - self.min[a]) / self.step[a];
+            let uc = if u.is_finite() { u.clamp(0.0, top) } else { 0.0 };
+            inside[a] = u.is_finite() && u >= 0.0 && u <= top;
+            out[a] = if u.is_finite() { (u - uc) * self.step[a] } else { 0.0 };
+            let b = (uc.floor() as usize).min(self.res[a] - 2);
+            base[a] = b;
+            frac[a] = uc - b as f64;
+        }
+        let (ry, rz) = (self.res[1], self.res[2]);
+        let mut v = 0.0;
+        let mut g = [0.0; 3];
+        for corner in 0..8 {
+            let o = [(corner >> 2) & 1, (corner >> 1) & 1, corner & 1];
+            let w: [f64; 3] =
+                std::array::from_fn(|a| if o[a] == 1 { frac[a] } else { 1.0 - frac[a] });
+            let d: [f64; 3] = std::array::from_fn(|a| {
+                if !inside[a] {
+                    0.0
+                } else if o[a] == 1 {
+                    1.0 / self.step[a]
+                } else {
+                    -1.0 / self.step[a]
+                }
+            });
+            let x = self.values[((base[0] + o[0]) * ry + base[1] + o[1]) * rz + base[2] + o[2]];
+            v += w[0] * w[1] * w[2] * x;
+            g[0] += d[0] * w[1] * w[2] * x;
+            g[1] += w[0] * d[1] * w[2] * x;
+            g[2] += w[0] * w[1] * d[2] * x;
+        }
+        let ol = (out[0] * out[0] + out[1] * out[1] + out[2] * out[2]).sqrt();
+        if ol > 0.0 {
+            v += ol;
+            (0..3).for_each(|a| g[a] += out[a] / ol);
+        }
+        (v, g)
+    }
+}
+
+/// An observed person point with the network's answers there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HumanPoint {
+    /// The observed point, world metres.
+    pub position: [f64; 3],
+    /// Predicted canonical (T-pose, mean-shape) correspondence, metres.
+    pub canonical: [f64; 3],
+    /// Predicted unsigned distance to the body surface, metres.
+    pub dist: f64,
+    /// Confidence in `[0, 1]`: the largest predicted part probability.
+    pub confidence: f64,
+}
+
+/// A query point predicted to be in contact (near both surfaces).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactPoint {
+    /// The query point, world metres.
+    pub position: [f64; 3],
+    /// Its predicted canonical body correspondence, metres.
+    pub canonical: [f64; 3],
+}
+
+/// Everything the network-guided terms need for one frame (see the module docs).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Guidance {
+    /// Observed person points with predictions (after dropping non-finite answers and points
+    /// predicted farther than [`NetworkConfig::max_body_dist`] from the body).
+    pub human: Vec<HumanPoint>,
+    /// Predicted object distance on a grid around the object (None without object points).
+    pub object_grid: Option<Arc<DistanceGrid>>,
+    /// Mean predicted object axes (rows, row-major), None when no query point was predicted
+    /// near the object.
+    pub object_axes: Option<[f64; 9]>,
+    /// Contact candidates.
+    pub contacts: Vec<ContactPoint>,
+    /// Query points sent to the network.
+    pub queries: usize,
+}
+
+impl Guidance {
+    /// The object rotation the predicted axes imply for `template` (BEHAVE's
+    /// `(AᵀA)⁻¹AᵀB` + SO(3) projection, `behave_net::targets::rotation_from_axes`).
+    pub fn object_rotation(&self, template: &ObjectShape) -> Option<Matrix3<f64>> {
+        let axes = self.object_axes?;
+        let canonical = behave_net::targets::canonical_axes(&to_f32(&template.vertices));
+        let b: [f32; 9] = std::array::from_fn(|k| axes[k] as f32);
+        let r = behave_net::targets::rotation_from_axes(&canonical, &b);
+        r.iter().all(|x| x.is_finite()).then_some(r)
+    }
+}
+
+/// What the tracker hands a frame about the network.
+#[derive(Debug, Clone, Default)]
+pub enum NetworkInput {
+    /// The method does not use the network (`fit-input`).
+    #[default]
+    NotUsed,
+    /// The network was meant to run but could not (empty person cloud, bad input); the frame is
+    /// fitted with the `fit-input` energies and flagged `no_network` (status `partial`).
+    Failed(String),
+    /// The frame's guidance.
+    Ready(Arc<Guidance>),
+}
+
+/// The object grid box `(lo, hi)`: centred on the observed object cloud's bounding box, each
+/// half-extent the larger of the cloud's and the template's radius (the largest distance of a
+/// centred template vertex from its centre: a partly seen object still fits), plus `margin`.
+/// None for an empty cloud.
+pub fn object_box(
+    object_points: &[[f64; 3]],
+    template: &ObjectShape,
+    margin: f64,
+) -> Option<([f64; 3], [f64; 3])> {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in object_points.iter().filter(|p| p.iter().all(|x| x.is_finite())) {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    if !lo[0].is_finite() {
+        return None;
+    }
+    let radius = template
+        .vertices
+        .iter()
+        .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+        .fold(0.0, f64::max);
+    let mut a = [0.0; 3];
+    let mut b = [0.0; 3];
+    for k in 0..3 {
+        let c = 0.5 * (lo[k] + hi[k]);
+        let h = (0.5 * (hi[k] - lo[k])).max(radius) + margin;
+        a[k] = c - h;
+        b[k] = c + h;
+    }
+    Some((a, b))
+}
+
+/// The three query sets of a frame (see the module docs): person points, object points and the
+/// object grid nodes (with the grid's first node and spacing when there is a grid).
+struct Queries {
+    human: Vec<[f64; 3]>,
+    object: Vec<[f64; 3]>,
+    grid: Option<([f64; 3], [f64; 3], Vec<[f64; 3]>)>,
+}
+
+impl Queries {
+    fn new(
+        person: &[[f64; 3]],
+        object: &[[f64; 3]],
+        template: Option<&ObjectShape>,
+        cfg: &NetworkConfig,
+    ) -> Queries {
+        let pick = |p: &[[f64; 3]], n: usize| -> Vec<[f64; 3]> {
+            stride_indices(p.len(), n).into_iter().map(|i| p[i]).collect()
+        };
+        let human = pick(person, cfg.body_points);
+        let obj = pick(object, cfg.object_points);
+        let grid = template.filter(|_| object.len() >= crate::frame::MIN_POINTS).and_then(|t| {
+            let (lo, hi) = object_box(object, t, cfg.grid_margin)?;
+            let (step, nodes) = DistanceGrid::nodes_of(lo, hi, cfg.grid_res);
+            Some((lo, step, nodes))
+        });
+        Queries { human, object: obj, grid }
+    }
+    fn all(&self) -> Vec<[f64; 3]> {
+        let mut v = self.human.clone();
+        v.extend_from_slice(&self.object);
+        if let Some((_, _, n)) = &self.grid {
+            v.extend_from_slice(n);
+        }
+        v
+    }
+}
+
+/// Per-query answers, in query order (the fields of `behave_net::Predictions`, in f64).
+pub struct Answers {
+    /// Predicted body distance, metres.
+    pub dist_human: Vec<f64>,
+    /// Predicted object distance, metres.
+    pub dist_object: Vec<f64>,
+    /// Largest part probability.
+    pub confidence: Vec<f64>,
+    /// Canonical correspondence, metres.
+    pub canonical: Vec<[f64; 3]>,
+    /// Object axes (rows, row-major).
+    pub axes: Vec<[f64; 9]>,
+}
+
+fn assemble(
+    q: &Queries,
+    points: &[[f64; 3]],
+    a: &Answers,
+    cfg: &NetworkConfig,
+) -> Result<Guidance> {
+    let n = points.len();
+    if [
+        a.dist_human.len(),
+        a.dist_object.len(),
+        a.confidence.len(),
+        a.canonical.len(),
+        a.axes.len(),
+    ]
+    .iter()
+    .any(|&l| l != n)
+    {
+        return Err(FitError::Invalid(format!("network: answers do not match the {n} queries")));
+    }
+    let finite = |i: usize| {
+        a.dist_human[i].is_finite()
+            && a.dist_object[i].is_finite()
+            && a.confidence[i].is_finite()
+            && a.canonical[i].iter().all(|x| x.is_finite())
+    };
+    let human = (0..q.human.len())
+        .filter(|&i| finite(i) && a.dist_human[i] <= cfg.max_body_dist)
+        .map(|i| HumanPoint {
+            position: points[i],
+            canonical: a.canonical[i],
+            dist: a.dist_human[i].max(0.0),
+            confidence: a.confidence[i].clamp(0.0, 1.0),
+        })
+        .collect();
+    let off = q.human.len() + q.object.len();
+    let object_grid = match &q.grid {
+        Some((lo, step, nodes)) => {
+            let r = cfg.grid_res.max(2);
+            let vals: Vec<f64> = (off..off + nodes.len()).map(|i| a.dist_object[i]).collect();
+            // A grid with non-finite answers is unusable: the frame goes without the term.
+            DistanceGrid::new(*lo, *step, [r; 3], vals).ok().map(Arc::new)
+        }
+        None => None,
+    };
+    let mut sum = [0.0f64; 9];
+    let mut count = 0usize;
+    for i in 0..n {
+        if a.dist_object[i] < cfg.axes_max_dist && a.axes[i].iter().all(|x| x.is_finite()) {
+            (0..9).for_each(|k| sum[k] += a.axes[i][k]);
+            count += 1;
+        }
+    }
+    let object_axes = (count > 0).then(|| sum.map(|s| s / count as f64));
+    let contacts = (0..n)
+        .filter(|&i| {
+            finite(i) && a.dist_human[i] < cfg.contact_dist && a.dist_object[i] < cfg.contact_dist
+        })
+        .map(|i| ContactPoint { position: points[i], canonical: a.canonical[i] })
+        .collect();
+    Ok(Guidance { human, object_grid, object_axes, contacts, queries: n })
+}
+
+/// Runs the network once on a frame's clouds (world metres) and derives its guidance.
+/// `template` is the object (None: no object grid). Errors when the person cloud has fewer than
+/// [`crate::frame::MIN_POINTS`] points, when a point is not finite, or when the network refuses
+/// the input (clouds too far apart for its 2 m grid).
+pub fn predict(
+    predictor: &behave_net::Predictor,
+    person: &[[f64; 3]],
+    object: &[[f64; 3]],
+    template: Option<&ObjectShape>,
+    cfg: &NetworkConfig,
+) -> Result<Guidance> {
+    if person.len() < crate::frame::MIN_POINTS {
+        return Err(FitError::Invalid(format!(
+            "network: {} person points (need {})",
+            person.len(),
+            crate::frame::MIN_POINTS
+        )));
+    }
+    let input = predictor
+        .input(&to_f32(person), &to_f32(object))
+        .map_err(|e| FitError::Invalid(format!("network input: {e}")))?;
+    let q = Queries::new(person, object, template, cfg);
+    let points = q.all();
+    let pred = predictor.predict(&input, &to_f32(&points));
+    let np = predictor.config().num_parts.max(1);
+    if pred.part_probs.len() != np * points.len() {
+        return Err(FitError::Invalid(format!(
+            "network: {} part probabilities for {} points x {np} parts",
+            pred.part_probs.len(),
+            points.len()
+        )));
+    }
+    let answers = Answers {
+        dist_human: pred.dist_human.iter().map(|&x| x as f64).collect(),
+        dist_object: pred.dist_object.iter().map(|&x| x as f64).collect(),
+        confidence: pred
+            .part_probs
+            .chunks_exact(np)
+            .map(|c| c.iter().copied().fold(f32::NEG_INFINITY, f32::max) as f64)
+            .collect(),
+        canonical: pred.correspondence.iter().map(|c| c.map(|x| x as f64)).collect(),
+        axes: pred.orientation.iter().map(|o| o.map(|x| x as f64)).collect(),
+    };
+    assemble(&q, &points, &answers, cfg)
+}
+
+/// Ground truth for [`oracle`]: the posed body mesh with each vertex's canonical position, and
+/// the posed object.
+pub struct Truth<'a> {
+    /// Posed body mesh (world metres).
+    pub body: &'a TriMesh,
+    /// Canonical (T-pose, mean-shape) position per body vertex, metres.
+    pub body_canonical: &'a [[f64; 3]],
+    /// Posed object mesh (world metres).
+    pub object: &'a TriMesh,
+    /// The object's rotation (world ← centred template).
+    pub object_rotation: Matrix3<f64>,
+}
+
+/// The guidance a perfect network would give: exact distances (BVH closest points), the exact
+/// canonical position of the closest body point, confidence 1, and the template's canonical axes
+/// rotated by the true rotation, on the same query sets as [`predict`].
+pub fn oracle(
+    truth: &Truth<'_>,
+    person: &[[f64; 3]],
+    object: &[[f64; 3]],
+    template: Option<&ObjectShape>,
+    cfg: &NetworkConfig,
+) -> Result<Guidance> {
+    let q = Queries::new(person, object, template, cfg);
+    let points = q.all();
+    let pf = to_f32(&points);
+    let bi = MeshIndex::new(truth.body).map_err(|e| FitError::Invalid(format!("oracle: {e}")))?;
+    let oi = MeshIndex::new(truth.object).map_err(|e| FitError::Invalid(format!("oracle: {e}")))?;
+    let bh = bi.closest_many(&pf);
+    let oh = oi.closest_many(&pf);
+    let canonical = bh
+        .iter()
+        .map(|h| {
+            let f = truth.body.faces.get(h.face as usize).copied().unwrap_or([0; 3]);
+            let mut c = [0.0; 3];
+            for (v, w) in f.iter().zip(h.bary) {
+                let x = truth.body_canonical.get(*v as usize).copied().unwrap_or([f64::NAN; 3]);
+                (0..3).for_each(|a| c[a] += w as f64 * x[a]);
+            }
+            c
+        })
+        .collect();
+    let axes = match template {
+        Some(t) => {
+            let a = behave_net::targets::canonical_axes(&to_f32(&t.vertices));
+            behave_net::targets::posed_axes(&a, &truth.object_rotation).map(|x| x as f64)
+        }
+        None => [f64::NAN; 9],
+    };
+    let answers = Answers {
+        dist_human: bh.iter().map(|h| h.distance as f64).collect(),
+        dist_object: oh.iter().map(|h| h.distance as f64).collect(),
+        confidence: vec![1.0; points.len()],
+        canonical,
+        axes: vec![axes; points.len()],
+    };
+    assemble(&q, &points, &answers, cfg)
+}
