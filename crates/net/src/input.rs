@@ -9,11 +9,31 @@ use crate::error::{NetError, Result};
 /// dropped. More than this is an error (the clouds are not one person with one object).
 pub const MAX_OUTSIDE_FRACTION: f64 = 0.05;
 
+/// Quantile that bounds the robust bounding box of [`NetInput::centre`]: BEHAVE centres on the
+/// exact bounding box of cleaned clouds; with sensor outliers (flying pixels, mask leaks) a few
+/// stray points would shift that box and push the person out of the grid, so the box ignores the
+/// 0.5 % most extreme points on each side of each axis.
+pub const CENTRE_QUANTILE: f64 = 0.005;
+
+/// Centre of the robust bounding box of both clouds together (see [`CENTRE_QUANTILE`]).
+fn robust_centre(human: &[[f32; 3]], object: &[[f32; 3]]) -> [f32; 3] {
+    let n = human.len() + object.len();
+    let k_lo = ((n as f64 - 1.0) * CENTRE_QUANTILE).round() as usize;
+    let k_hi = ((n as f64 - 1.0) * (1.0 - CENTRE_QUANTILE)).round() as usize;
+    std::array::from_fn(|a| {
+        let mut v: Vec<f32> = human.iter().chain(object).map(|p| p[a]).collect();
+        let lo = *v.select_nth_unstable_by(k_lo, f32::total_cmp).1;
+        let hi = *v.select_nth_unstable_by(k_hi, f32::total_cmp).1;
+        0.5 * (lo + hi)
+    })
+}
+
 /// A voxelised frame: channel 0 = human, channel 1 = object, over `[-1, 1]³` m around `centre`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetInput {
-    /// Centre of the combined bounding box of both clouds, world metres; grid coordinates are
-    /// `p_world - centre` (no scaling, as BEHAVE).
+    /// Centre of the combined bounding box of both clouds (robust: per axis between the
+    /// [`CENTRE_QUANTILE`] and `1 - CENTRE_QUANTILE` quantiles), world metres; grid coordinates
+    /// are `p_world - centre` (no scaling, as BEHAVE).
     pub centre: [f32; 3],
     /// Occupancy, 2 channels, `resolution` grid points per axis.
     pub voxels: VoxelGrid,
@@ -35,18 +55,10 @@ impl NetInput {
         if human.is_empty() {
             return Err(NetError::Input("the human point cloud is empty".into()));
         }
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in human.iter().chain(object) {
-            if !p.iter().all(|c| c.is_finite()) {
-                return Err(NetError::Input(format!("non-finite point {p:?}")));
-            }
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
+        if let Some(p) = human.iter().chain(object).find(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(NetError::Input(format!("non-finite point {p:?}")));
         }
-        let centre = [(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5, (lo[2] + hi[2]) * 0.5];
+        let centre = robust_centre(human, object);
         let mut voxels = VoxelGrid::new(-1.0, 1.0, resolution, 2)?;
         let mut dropped = 0;
         for (channel, cloud) in [human, object].into_iter().enumerate() {
@@ -103,6 +115,23 @@ mod tests {
         assert_eq!(t.dims(), [1, 2, 11, 11, 11]);
         let s: f32 = t.sum().into_scalar::<f32>();
         assert_eq!(s, 3.0);
+    }
+
+    #[test]
+    fn a_few_stray_points_do_not_move_the_centre() {
+        // A 0.4 × 1.8 × 0.4 m column centred at (0.1, -0.2, 2.5) plus 3 stray points 5 m away.
+        let mut human: Vec<[f32; 3]> = (0..2000)
+            .map(|i| {
+                let t = i as f32 / 1999.0;
+                [0.1 + 0.2 * (t * 77.0).sin(), -0.2 + 1.8 * (t - 0.5), 2.5 + 0.2 * (t * 53.0).cos()]
+            })
+            .collect();
+        human.extend([[5.0, 0.0, 2.5], [5.1, 0.0, 2.5], [0.0, 0.0, 8.0]]);
+        let inp = NetInput::new(&human, &[], 16).unwrap();
+        assert_eq!(inp.dropped, 3);
+        for (a, want) in [0.1f32, -0.2, 2.5].into_iter().enumerate() {
+            assert!((inp.centre[a] - want).abs() < 0.02, "axis {a}: {:?}", inp.centre);
+        }
     }
 
     #[test]

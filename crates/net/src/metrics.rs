@@ -12,7 +12,7 @@ pub const NEAR_SURFACE: f32 = 0.05;
 /// Validation metrics over a set of samples.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct ValMetrics {
-    /// Samples evaluated.
+    /// Samples evaluated (those whose clouds fit the network's grid).
     pub samples: usize,
     /// Mean absolute error of the human distance at points within 5 cm of the body, cm.
     pub dist_human_mae_cm: f64,
@@ -31,8 +31,15 @@ pub fn evaluate(predictor: &Predictor, samples: &[TrainingSample]) -> crate::Res
     let p = predictor.config().num_parts;
     let (mut dh, mut nh, mut dob, mut no, mut acc, mut corr, mut orient) =
         (0.0, 0usize, 0.0, 0usize, 0usize, 0.0, 0.0);
+    let mut used = 0usize;
     for s in samples {
-        let input = predictor.input(&s.human_cloud, &s.object_cloud)?;
+        // Samples whose clouds do not fit the grid are left out (as in training).
+        let input = match predictor.input(&s.human_cloud, &s.object_cloud) {
+            Ok(i) => i,
+            Err(crate::NetError::Input(_)) => continue,
+            Err(e) => return Err(e),
+        };
+        used += 1;
         let pred: Predictions = predictor.predict(&input, &s.points);
         for i in 0..s.points.len() {
             if s.dist_human[i] < NEAR_SURFACE {
@@ -56,9 +63,9 @@ pub fn evaluate(predictor: &Predictor, samples: &[TrainingSample]) -> crate::Res
         orient +=
             behave_geom::rotation::angle_between(&proj(&mean), &proj(&s.orientation)).to_degrees();
     }
-    let n = samples.len().max(1) as f64;
+    let n = used.max(1) as f64;
     Ok(ValMetrics {
-        samples: samples.len(),
+        samples: used,
         dist_human_mae_cm: 100.0 * dh / nh.max(1) as f64,
         dist_object_mae_cm: 100.0 * dob / no.max(1) as f64,
         part_accuracy: acc as f64 / nh.max(1) as f64,

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::batch::make_batch;
 use crate::config::NetConfig;
 use crate::error::{NetError, Result};
+use crate::input::NetInput;
 use crate::loss::{LossValues, LossWeights, loss};
 use crate::model::HoiNet;
 use crate::targets::{TrainingSample, augment};
@@ -95,6 +96,9 @@ pub struct TrainState {
     pub epochs_done: usize,
     /// One entry per finished epoch.
     pub log: Vec<EpochLog>,
+    /// Training samples skipped because their clouds did not fit the network's grid.
+    #[serde(default)]
+    pub skipped: usize,
 }
 
 /// Trains (or resumes) a run in `run_dir`. `on_step` is called after every step with the epoch,
@@ -135,7 +139,7 @@ pub fn train(
     } else {
         (
             HoiNet::new(&cfg.net, &device),
-            TrainState { config: cfg.clone(), epochs_done: 0, log: vec![] },
+            TrainState { config: cfg.clone(), epochs_done: 0, log: vec![], skipped: 0 },
         )
     };
     let mut optim = AdamConfig::new().init();
@@ -164,7 +168,22 @@ pub fn train(
                     s
                 })
                 .collect();
-            let refs: Vec<&TrainingSample> = augmented.iter().collect();
+            // A sample whose clouds do not fit the grid (e.g. a person far from the object)
+            // is skipped with a warning rather than ending a run of hours.
+            let refs: Vec<&TrainingSample> = augmented
+                .iter()
+                .filter(|s| match NetInput::new(&s.human_cloud, &s.object_cloud, 2) {
+                    Ok(_) => true,
+                    Err(e) => {
+                        tracing::warn!("epoch {epoch} step {step}: sample skipped: {e}");
+                        state.skipped += 1;
+                        false
+                    }
+                })
+                .collect();
+            if refs.is_empty() {
+                continue;
+            }
             let batch =
                 make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &device)?;
             let out = net.forward(batch.voxels, batch.points);
@@ -200,18 +219,21 @@ pub fn validate(
     let device = crate::device::by_name(&cfg.device)?;
     let eval_net = net.valid();
     let mut sum = 0.0f64;
+    let mut used = 0usize;
     for (i, s) in val_set.iter().enumerate() {
-        let batch = make_batch(
-            &[s],
-            cfg.net.resolution,
-            cfg.points_per_sample,
-            cfg.seed ^ i as u64,
-            &device,
-        )?;
+        let seed = cfg.seed ^ i as u64;
+        let batch = match make_batch(&[s], cfg.net.resolution, cfg.points_per_sample, seed, &device)
+        {
+            Ok(b) => b,
+            // Clouds that do not fit the grid are left out, as in training.
+            Err(NetError::Input(_)) => continue,
+            Err(e) => return Err(e),
+        };
         let out = eval_net.forward(batch.voxels, batch.points);
         sum += loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp).1.total as f64;
+        used += 1;
     }
-    Ok(Some((sum / val_set.len() as f64) as f32))
+    Ok((used > 0).then(|| (sum / used as f64) as f32))
 }
 
 fn checkpoint(net: &HoiNet, state: &TrainState, run_dir: &Path) -> Result<()> {
