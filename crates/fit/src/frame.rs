@@ -265,8 +265,9 @@ impl<'a> Fitter<'a> {
     }
 
     /// Cold object initialisation: every principal-axis hypothesis (plus, with guidance, the
-    /// rotation of the mean predicted axes) gets a short solve; the lowest cost wins. The flag
-    /// says whether the network's hypothesis won.
+    /// rotation of the mean predicted axes) gets a short solve; the lowest cost wins, except that
+    /// the network's hypothesis is kept when its cost is within `network.rotation_tolerance` of
+    /// the lowest (symmetric objects). The flag says whether the network's hypothesis won.
     fn init_object(
         &self,
         input: &FrameInput,
@@ -285,17 +286,27 @@ impl<'a> Fitter<'a> {
             hyps.push((r, true));
         }
         let mut best: Option<(State, Report, bool)> = None;
+        let mut net: Option<(State, Report, bool)> = None;
         for (r, from_net) in hyps {
             let mut s = state.clone();
             s.obj_rot = r;
             s.obj_trans = cb;
             if let Some((s1, rep)) = self.fit_object(input, object, &s, false, None, 6)? {
+                if from_net {
+                    net = Some((s1.clone(), rep.clone(), true));
+                }
                 if best.as_ref().is_none_or(|b| rep.final_cost < b.1.final_cost) {
                     best = Some((s1, rep, from_net));
                 }
             }
         }
-        Ok(best)
+        // Symmetric objects give near-equal costs to several rotations; the network's answer
+        // breaks the tie when it is within the tolerance of the best.
+        let tol = 1.0 + self.cfg.network.rotation_tolerance;
+        match (net, &best) {
+            (Some(n), Some(b)) if n.1.final_cost <= tol * b.1.final_cost => Ok(Some(n)),
+            _ => Ok(best),
+        }
     }
 
     /// Cold body initialisation: global pose from triangulated torso keypoints (else upright at

@@ -58,6 +58,10 @@ pub struct NetworkConfig {
     /// Query points predicted closer than this to both surfaces (metres) are contact candidates
     /// (BEHAVE's 2 cm rule). Default 0.02.
     pub contact_dist: f64,
+    /// A cold start keeps the object rotation from the predicted axes when its cost is within
+    /// this fraction of the best principal-axis hypothesis (symmetric objects leave several
+    /// rotations with near-equal costs; the network's answer breaks the tie). Default 0.05.
+    pub rotation_tolerance: f64,
     /// Resolution of the diffused body (nodes per axis) used to pose canonical correspondences.
     /// Default 64 (BEHAVE's `VolumetricSMPL`).
     pub diffused_res: usize,
@@ -75,6 +79,7 @@ impl Default for NetworkConfig {
             corr_vector_below: 0.01,
             axes_max_dist: 0.02,
             contact_dist: 0.02,
+            rotation_tolerance: 0.05,
             diffused_res: 64,
         }
     }
@@ -98,6 +103,7 @@ impl NetworkConfig {
             ("corr_vector_below", self.corr_vector_below),
             ("axes_max_dist", self.axes_max_dist),
             ("contact_dist", self.contact_dist),
+            ("rotation_tolerance", self.rotation_tolerance),
         ];
         for (name, v) in named {
             if !(v.is_finite() && v >= 0.0) {
