@@ -1,8 +1,12 @@
 //! `behave demo`: the README's main job. Simulates a small capture (one test sequence on Date03,
-//! 10 frames, 4 views, 640×480, the simulator's default sensor noise), tracks it with the best
-//! method available (`fit-input`), evaluates it with the eval crate (BEHAVE protocol), prints the
-//! metrics table, and draws overlays of the first, middle and last frames plus a per-frame error
-//! plot into `<out>/pictures/`.
+//! 10 frames, 4 views, 640×480, the simulator's default sensor noise), tracks it with `fit-input`
+//! (into `<out>/recon`) and with the network-guided `behave` method and the shipped weights (into
+//! `<out>/recon-behave`), evaluates both with the eval crate (BEHAVE protocol), prints the
+//! `fit-input` metrics table and both methods side by side, and draws overlays of the first,
+//! middle and last `fit-input` frames plus per-frame error plots into `<out>/pictures/`.
+//!
+//! `<out>/metrics.json` is the `fit-input` evaluation report (the eval JSON schema) with one added
+//! key, `behave_method`: the `behave` method's report in the same schema.
 
 use std::time::Instant;
 
@@ -26,9 +30,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let start = Instant::now();
     let data = args.out.join("capture");
     let recon = args.out.join("recon");
+    let recon_behave = args.out.join("recon-behave");
     println!("behave demo (seed {}, output {})", args.seed, args.out.display());
 
-    println!("[1/4] simulating one Date03 test sequence: 10 frames, 4 Kinects, 640x480 ...");
+    println!("[1/5] simulating one Date03 test sequence: 10 frames, 4 Kinects, 640x480 ...");
     let cfg = behave_synth::SynthConfig {
         sequences: 1,
         frames: 10,
@@ -45,47 +50,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         data.display()
     );
 
-    println!("[2/4] tracking with fit-input (fit the body and object templates to the input) ...");
-    let t = Instant::now();
-    let targs = TrackArgs {
-        dataset: data.clone(),
-        seq: Vec::new(),
-        method: "fit-input".into(),
-        out: Some(recon.clone()),
-        model: "open".into(),
-        shard: Some("0/1".into()),
-        force: false,
-        config: None,
-    };
     let capture = behave_data::Capture::open(&data)?;
-    let (bodies, prior, opts) = prepare(&targs)?;
-    let mut frames = 0;
-    for r in behave_fit::track::track(&capture, &bodies, &prior, &opts)? {
-        let s = r?;
-        frames += s.fitted + s.resumed;
-        for (f, e) in &s.failed {
-            println!("      {}/{f}: failed: {e}", s.name);
-        }
-        if s.partial > 0 {
-            println!(
-                "      {}: {} frames with missing inputs (see fit_info.json)",
-                s.name, s.partial
-            );
-        }
+    println!("[2/5] tracking with fit-input (fit the body and object templates to the input) ...");
+    track_method(&capture, &data, "fit-input", &recon)?;
+    println!(
+        "[3/5] tracking with behave (fit-input + the network's correspondences, object distance \
+         and axes; shipped weights) ..."
+    );
+    track_method(&capture, &data, "behave", &recon_behave)?;
+
+    println!("[4/5] evaluating against the simulator's ground truth (BEHAVE protocol) ...");
+    let evaluate = |pred: &std::path::Path, method: &str| {
+        let mut ec = behave_eval::EvalConfig::new(pred, &data, method);
+        ec.split = "all".into();
+        behave_eval::evaluate(&ec).with_context(|| format!("evaluating {method}"))
+    };
+    let report = evaluate(&recon, "fit-input")?;
+    let report_b = evaluate(&recon_behave, "behave")?;
+    let mut json = serde_json::to_value(&report)?;
+    if let Some(obj) = json.as_object_mut() {
+        obj.insert("behave_method".into(), serde_json::to_value(&report_b)?);
     }
-    println!("      {frames} frames in {:.1} s -> {}", t.elapsed().as_secs_f64(), recon.display());
-
-    println!("[3/4] evaluating against the simulator's ground truth (BEHAVE protocol) ...");
-    let mut ec = behave_eval::EvalConfig::new(&recon, &data, "fit-input");
-    ec.split = "all".into();
-    let report = behave_eval::evaluate(&ec).context("evaluating")?;
-    let json = serde_json::to_string_pretty(&report)?;
     let metrics = args.out.join("metrics.json");
-    behave_jobs::atomic_write(&metrics, json.as_bytes())?;
-    println!("{}", report.markdown());
-    println!("      metrics: {}", metrics.display());
+    behave_jobs::atomic_write(&metrics, serde_json::to_string_pretty(&json)?.as_bytes())?;
+    println!("fit-input:\n{}", report.markdown());
+    println!("{}", side_by_side(&report, &report_b));
+    println!("      metrics: {} (behave under `behave_method`)", metrics.display());
 
-    println!("[4/4] drawing overlays (4 views + side view, prediction above ground truth) ...");
+    println!("[5/5] drawing overlays (4 views + side view, prediction above ground truth) ...");
     let pictures = args.out.join("pictures");
     let mut drawn = Vec::new();
     for name in &capture.sequences {
@@ -118,13 +110,76 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let curves = pictures.join("frame_errors.png");
     behave_jobs::atomic_write(&curves, &behave_eval::plot::frame_curves_png(&report))?;
+    let curves_b = pictures.join("frame_errors_behave.png");
+    behave_jobs::atomic_write(&curves_b, &behave_eval::plot::frame_curves_png(&report_b))?;
     for p in &drawn {
         println!("      {}", p.display());
     }
     println!(
-        "      {} (per-frame v2v: body blue, object orange; light = world frame)",
-        curves.display()
+        "      {} and {} (per-frame v2v of fit-input and behave: body blue, object orange; \
+         light = world frame)",
+        curves.display(),
+        curves_b.display()
     );
     println!("done in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Tracks the whole capture with `method` into `out` and prints what happened.
+fn track_method(
+    capture: &behave_data::Capture,
+    data: &std::path::Path,
+    method: &str,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    let t = Instant::now();
+    let targs = TrackArgs {
+        dataset: data.to_path_buf(),
+        seq: Vec::new(),
+        method: method.into(),
+        weights: None,
+        out: Some(out.to_path_buf()),
+        model: "open".into(),
+        shard: Some("0/1".into()),
+        force: false,
+        config: None,
+    };
+    let (bodies, prior, opts) = prepare(&targs)?;
+    let mut frames = 0;
+    for r in behave_fit::track::track(capture, &bodies, &prior, &opts)? {
+        let s = r?;
+        frames += s.fitted + s.resumed;
+        for (f, e) in &s.failed {
+            println!("      {}/{f}: failed: {e}", s.name);
+        }
+        if s.partial > 0 {
+            println!(
+                "      {}: {} frames with missing inputs (see fit_info.json)",
+                s.name, s.partial
+            );
+        }
+    }
+    println!("      {frames} frames in {:.1} s -> {}", t.elapsed().as_secs_f64(), out.display());
+    Ok(())
+}
+
+/// The overall means of both methods as one markdown table (cm).
+fn side_by_side(a: &behave_eval::Report, b: &behave_eval::Report) -> String {
+    let (x, y) = (&a.overall, &b.overall);
+    let rows = [
+        ("SMPL v2v, aligned", x.smpl_v2v_cm.aligned.mean, y.smpl_v2v_cm.aligned.mean),
+        ("object v2v, aligned", x.obj_v2v_cm.aligned.mean, y.obj_v2v_cm.aligned.mean),
+        ("SMPL v2v, world", x.smpl_v2v_cm.unaligned.mean, y.smpl_v2v_cm.unaligned.mean),
+        ("object v2v, world", x.obj_v2v_cm.unaligned.mean, y.obj_v2v_cm.unaligned.mean),
+        ("SMPL Chamfer", x.smpl_chamfer_cm.aligned.mean, y.smpl_chamfer_cm.aligned.mean),
+        ("object Chamfer", x.obj_chamfer_cm.aligned.mean, y.obj_chamfer_cm.aligned.mean),
+    ];
+    let mut s = format!(
+        "Both methods, overall means in cm ({} / {} frames):\n\n| metric | fit-input | behave |\n|---|---|---|\n",
+        x.frames, y.frames
+    );
+    for (name, u, v) in rows {
+        s.push_str(&format!("| {name} | {u:.2} | {v:.2} |\n"));
+    }
+    s
 }
