@@ -31,3 +31,4 @@ pub use predict::{Predictions, Predictor};
 pub mod dataset;
 pub mod metrics;
 pub mod device;
+pub mod shipped;
