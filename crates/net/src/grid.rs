@@ -187,54 +187,90 @@ impl Volume {
     }
 
     /// The trilinear corners of the grid-coordinate point `q` (`[-1, 1]³`, the convention of
-    /// [`trilinear`]): padded voxel index and weight; weight 0 (index 0) for corners outside.
-    #[inline]
-    pub(crate) fn corners(&self, q: [f32; 3]) -> [(usize, f32); 8] {
-        let mut out = [(0usize, 0f32); 8];
-        let mut lo = [0i64; 3];
+    /// [`trilinear`]). Corners up to one grid step outside read the zero border, so a point
+    /// either has all 8 corners in the padded grid or reads zero (all weights 0).
+    #[inline(always)]
+    pub(crate) fn corners(&self, q: [f32; 3]) -> Corners {
+        let mut lo = [0usize; 3];
         let mut w = [[0f32; 2]; 3];
         for a in 0..3 {
             // As the tensor path: g = (q + 1)·(R − 1)/2, frac = g − floor(g).
-            let g = (q[a] + 1.0) * ((self.dims[a] as f32 - 1.0) * 0.5);
-            if !g.is_finite() {
-                return out;
-            }
+            let top = self.dims[a] as f32 - 1.0;
+            let g = (q[a] + 1.0) * (top * 0.5);
             let f = g.floor();
-            lo[a] = f as i64;
+            // Lower corner at −1 (border) up to R − 1 (upper corner on the border); NaN fails.
+            if !(f >= -1.0 && f <= top) {
+                return Corners { base: 0, w: [0.0; 8] };
+            }
+            lo[a] = (f + 1.0) as usize;
             let frac = g - f;
             w[a] = [-frac + 1.0, frac];
         }
-        for (k, o) in out.iter_mut().enumerate() {
-            let off = [(k >> 2) & 1, (k >> 1) & 1, k & 1];
-            let idx: [i64; 3] = std::array::from_fn(|a| lo[a] + off[a] as i64);
-            if (0..3).all(|a| idx[a] >= 0 && idx[a] < self.dims[a] as i64) {
-                let weight = w[0][off[0]] * w[1][off[1]] * w[2][off[2]];
-                *o = (self.voxel(idx.map(|i| i as usize)), weight);
-            }
-        }
-        out
+        let base = (lo[0] * (self.dims[1] + 2) + lo[1]) * (self.dims[2] + 2) + lo[2];
+        let w = std::array::from_fn(|k| w[0][(k >> 2) & 1] * w[1][(k >> 1) & 1] * w[2][k & 1]);
+        Corners { base, w }
     }
 
-    /// Adds `Σ_k w_k · value(corner_k)` of every channel `c` to `dst[c · stride]`.
-    #[inline]
-    pub(crate) fn sample_into(&self, corners: &[(usize, f32); 8], dst: &mut [f32], stride: usize) {
-        let c = self.channels;
-        let mut acc = [0f32; 64];
-        for chunk in (0..c).step_by(64) {
-            let n = (c - chunk).min(64);
-            acc[..n].fill(0.0);
-            for &(idx, w) in corners {
-                if w != 0.0 {
-                    let src = &self.data[idx * c + chunk..idx * c + chunk + n];
-                    for (a, v) in acc[..n].iter_mut().zip(src) {
+    /// Voxel offsets of the 8 corners from [`Corners::base`] (corner `k`: `x + (k>>2 & 1)`,
+    /// `y + (k>>1 & 1)`, `z + (k & 1)`).
+    pub(crate) fn corner_offsets(&self) -> [usize; 8] {
+        let (sx, sy) = ((self.dims[1] + 2) * (self.dims[2] + 2), self.dims[2] + 2);
+        std::array::from_fn(|k| ((k >> 2) & 1) * sx + ((k >> 1) & 1) * sy + (k & 1))
+    }
+
+    /// Adds `Σ_k w_k · value(corner_k)` of each channel `c` to `dst[c]` (`dst`: one float per
+    /// channel; `offsets` from [`Volume::corner_offsets`]). `FMA`: fused multiply-adds (for
+    /// callers compiled with FMA).
+    #[inline(always)]
+    pub(crate) fn accumulate<const FMA: bool>(
+        &self,
+        cs: &Corners,
+        offsets: &[usize; 8],
+        dst: &mut [f32],
+    ) {
+        match self.channels {
+            2 => accumulate_n::<2, FMA>(&self.data, cs, offsets, dst),
+            8 => accumulate_n::<8, FMA>(&self.data, cs, offsets, dst),
+            16 => accumulate_n::<16, FMA>(&self.data, cs, offsets, dst),
+            32 => accumulate_n::<32, FMA>(&self.data, cs, offsets, dst),
+            64 => accumulate_n::<64, FMA>(&self.data, cs, offsets, dst),
+            c => {
+                for (o, w) in offsets.iter().zip(cs.w) {
+                    let idx = cs.base + o;
+                    for (a, v) in dst.iter_mut().zip(&self.data[idx * c..(idx + 1) * c]) {
                         *a += w * v;
                     }
                 }
             }
-            for (i, a) in acc[..n].iter().enumerate() {
-                dst[(chunk + i) * stride] += a;
-            }
         }
+    }
+}
+
+/// Trilinear corners of a point in a [`Volume`]: the lower corner's padded voxel index and the
+/// 8 weights (all 0 for a point outside the grid).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Corners {
+    pub(crate) base: usize,
+    pub(crate) w: [f32; 8],
+}
+
+#[inline(always)]
+fn accumulate_n<const C: usize, const FMA: bool>(
+    data: &[f32],
+    cs: &Corners,
+    offsets: &[usize; 8],
+    dst: &mut [f32],
+) {
+    let mut acc = [0f32; C];
+    for (o, w) in offsets.iter().zip(cs.w) {
+        let idx = cs.base + o;
+        let src: &[f32; C] = data[idx * C..(idx + 1) * C].try_into().expect("C floats");
+        for (a, v) in acc.iter_mut().zip(src) {
+            *a = if FMA { w.mul_add(*v, *a) } else { *a + w * v };
+        }
+    }
+    for (d, a) in dst.iter_mut().zip(acc) {
+        *d += a;
     }
 }
 

@@ -2,7 +2,7 @@
 //!
 //! Predictions are computed on the host with SIMD kernels (`model::gemm`): the encoder once per
 //! frame, the feature pyramid kept channel-last, then the query points in parallel tasks of
-//! [`TASK`] points (sample, first decoder layer as one matrix product per head, the rest). The
+//! [`TASK`] points (sample, the first layers of all heads as one matrix product, the rest). The
 //! coarsest pyramid levels are folded into the first decoder layer at encode time (the layer is
 //! linear in the sampled features, so `W · trilinear(f) = trilinear(W · f)`): their per-point
 //! cost drops from `7·C·width` multiply-adds to `7·8·width`. This is the function of
@@ -19,8 +19,11 @@ use crate::config::NetConfig;
 use crate::error::Result;
 use crate::grid::Volume;
 use crate::input::NetInput;
-use crate::model::{Epilogue, HoiNet, HostEncoder, HostLinear, Isa, Packed, gemm};
+use crate::model::{HoiNet, HostEncoder, Isa};
 use crate::weights;
+
+mod host;
+use host::{Decoders, Heads};
 
 /// Query points per network call of [`Predictor::predict_reference`] (bounds its memory:
 /// features are `F × chunk` floats).
@@ -57,14 +60,13 @@ impl Predictions {
 }
 
 /// One frame encoded for any number of queries ([`Predictor::encode`]): the feature pyramid on
-/// the host, channel-last, and the folded coarse levels of each decoder.
+/// the host, channel-last, and the coarse levels folded into the decoders' first layers.
 pub struct Encoding {
     centre: [f32; 3],
+    /// The pyramid levels sampled per point (the finer ones).
     levels: Vec<Volume>,
-    /// Levels `[0, direct)` are sampled per point, the others were folded.
-    direct: usize,
-    /// Per head, per folded level: `7 · width` channels (displacement-major).
-    folded: Vec<Vec<Volume>>,
+    /// The coarser levels, folded: `7 · width` channels (displacement-major).
+    folded: Vec<Volume>,
 }
 
 impl Encoding {
@@ -74,38 +76,13 @@ impl Encoding {
     }
 }
 
-/// A decoder layer after the first.
-enum Layer {
-    Dense { w: Packed, b: Vec<f32> },
-    Grouped(HostLinear),
-}
-
-/// One decoder head: the first layer (all levels' columns, and per level its fold), the rest.
-struct Head {
-    width: usize,
-    w1: Packed,
-    b1: Vec<f32>,
-    fold: Vec<Packed>,
-    rest: Vec<Layer>,
-    out: usize,
-}
-
-const DIST: usize = 0;
-const PARTS: usize = 1;
-const CORR: usize = 2;
-const ORIENT: usize = 3;
-
 /// Trained network plus its configuration, in inference mode (BatchNorm running statistics).
 pub struct Predictor {
     net: HoiNet,
     config: NetConfig,
     device: Device,
-    isa: Isa,
     encoder: HostEncoder,
-    heads: Vec<Head>,
-    /// Each pyramid level's first column in the point feature (and the feature size, last).
-    columns: Vec<usize>,
-    offsets: [[f32; 3]; 7],
+    decoders: Decoders,
     num_parts: usize,
 }
 
@@ -124,31 +101,11 @@ impl Predictor {
 
     fn with_isa(net: HoiNet, config: NetConfig, device: Device, isa: Isa) -> Self {
         let encoder = net.host_encoder(isa);
-        let decoders = net.host_decoders();
-        let f = decoders[DIST][0].cin;
         let mut channels = vec![2];
         channels.extend(encoder.channels());
-        let mut columns = vec![0];
-        for c in &channels {
-            columns.push(columns.last().copied().unwrap_or(0) + c * 7);
-        }
-        assert_eq!(columns[channels.len()], f, "decoder inputs do not match the encoder");
-        let heads = decoders
-            .into_iter()
-            .map(|layers| Head::new(layers, &channels, &columns, isa))
-            .collect();
-        let d = net.displacement();
-        let offsets = [
-            [0.0, 0.0, 0.0],
-            [-d, 0.0, 0.0],
-            [d, 0.0, 0.0],
-            [0.0, -d, 0.0],
-            [0.0, d, 0.0],
-            [0.0, 0.0, -d],
-            [0.0, 0.0, d],
-        ];
+        let decoders = Decoders::new(net.host_decoders(), &channels, net.displacement(), isa);
         let num_parts = net.num_parts();
-        Predictor { net, config, device, isa, encoder, heads, columns, offsets, num_parts }
+        Predictor { net, config, device, encoder, decoders, num_parts }
     }
 
     /// The configuration.
@@ -174,23 +131,15 @@ impl Predictor {
                 }
             }
         }
-        let levels = self.encoder.encode(vol);
+        let mut levels = self.encoder.encode(vol);
         let direct = levels
             .iter()
             .position(|l| l.dims.iter().product::<usize>() <= FOLD_MAX_POINTS)
             .unwrap_or(levels.len());
-        let folded = self
-            .heads
-            .iter()
-            .map(|h| {
-                levels[direct..]
-                    .iter()
-                    .enumerate()
-                    .map(|(i, l)| fold(l, &h.fold[direct + i]))
-                    .collect()
-            })
-            .collect();
-        Encoding { centre: input.centre, levels, direct, folded }
+        let folded = levels.split_off(direct);
+        let folded =
+            folded.iter().enumerate().map(|(i, l)| self.decoders.fold(direct + i, l)).collect();
+        Encoding { centre: input.centre, levels, folded }
     }
 
     /// Predicts at world points (the encoder runs once; points go through in parallel tasks).
@@ -198,10 +147,11 @@ impl Predictor {
         self.predict_encoded(&self.encode(input), world_points)
     }
 
-    /// Predicts at world points of an encoded frame.
+    /// Predicts at world points of an encoded frame (from this predictor's [`Predictor::encode`];
+    /// panics on an encoding of another network).
     pub fn predict_encoded(&self, enc: &Encoding, world_points: &[[f32; 3]]) -> Predictions {
         let p = self.num_parts;
-        let parts = self.run(enc, world_points, &[DIST, PARTS, CORR, ORIENT]);
+        let parts = self.run(enc, world_points, Heads::All);
         let mut out = Predictions::default();
         for [dist, logits, corr, orient] in parts.iter().map(|o| [&o[0], &o[1], &o[2], &o[3]]) {
             out.dist_human.extend(dist.iter().step_by(2));
@@ -233,78 +183,30 @@ impl Predictor {
         self.predict_distances_encoded(&self.encode(input), world_points)
     }
 
-    /// [`Predictor::predict_distances`] on an encoded frame.
+    /// [`Predictor::predict_distances`] on an encoded frame (from this predictor's
+    /// [`Predictor::encode`]).
     pub fn predict_distances_encoded(
         &self,
         enc: &Encoding,
         world_points: &[[f32; 3]],
     ) -> (Vec<f32>, Vec<f32>) {
-        let parts = self.run(enc, world_points, &[DIST]);
+        let parts = self.run(enc, world_points, Heads::Distance);
         let dist = parts.iter().flat_map(|o| o[0].chunks_exact(2));
         dist.map(|d| (d[0], d[1])).unzip()
     }
 
     /// Runs `heads` on the points in parallel tasks; per task and head the outputs `[n][out]`
-    /// (empty for heads not asked for).
-    fn run(
-        &self,
-        enc: &Encoding,
-        world_points: &[[f32; 3]],
-        heads: &[usize],
-    ) -> Vec<[Vec<f32>; 4]> {
+    /// (empty for heads not run).
+    fn run(&self, enc: &Encoding, world_points: &[[f32; 3]], heads: Heads) -> Vec<[Vec<f32>; 4]> {
         let c = enc.centre;
         world_points
             .par_chunks(TASK)
             .map(|chunk| {
                 let grid: Vec<[f32; 3]> =
                     chunk.iter().map(|p| [p[0] - c[0], p[1] - c[1], p[2] - c[2]]).collect();
-                self.run_task(enc, &grid, heads)
+                self.decoders.run(&enc.levels, &enc.folded, &grid, heads)
             })
             .collect()
-    }
-
-    fn run_task(&self, enc: &Encoding, pts: &[[f32; 3]], heads: &[usize]) -> [Vec<f32>; 4] {
-        let n = pts.len();
-        let k = self.columns[enc.direct];
-        let nfold = enc.levels.len() - enc.direct;
-        // Point features of the directly sampled levels, [n][k] (rows padded to whole blocks),
-        // and the trilinear corners of the folded levels, [n][7][nfold].
-        let mut feats = vec![0f32; n.div_ceil(12) * 12 * k];
-        let mut corners = Vec::with_capacity(n * 7 * nfold);
-        for (i, p) in pts.iter().enumerate() {
-            let row = &mut feats[i * k..(i + 1) * k];
-            for (d, o) in self.offsets.iter().enumerate() {
-                let q = [p[0] + o[0], p[1] + o[1], p[2] + o[2]];
-                for (l, level) in enc.levels.iter().enumerate() {
-                    let cs = level.corners(q);
-                    if l < enc.direct {
-                        level.sample_into(&cs, &mut row[self.columns[l] + d..], 7);
-                    } else {
-                        corners.push(cs);
-                    }
-                }
-            }
-        }
-        let mut out: [Vec<f32>; 4] = Default::default();
-        for &h in heads {
-            let head = &self.heads[h];
-            let w = head.width;
-            let mut x = vec![0f32; n * w];
-            for (i, row) in x.chunks_exact_mut(w).enumerate() {
-                row.copy_from_slice(&head.b1);
-                let cs = &corners[i * 7 * nfold..(i + 1) * 7 * nfold];
-                add_folded(self.isa, row, cs, &enc.folded[h], nfold);
-            }
-            let ep = Epilogue { accumulate: true, relu: true, ..Epilogue::default() };
-            gemm(&feats, k, &[(0, k)], n, &head.w1, &mut x, w, ep);
-            let last = head.rest.len() - 1;
-            for (li, layer) in head.rest.iter().enumerate() {
-                x = layer.forward(&x, n, li < last);
-            }
-            debug_assert_eq!(x.len(), n * head.out);
-            out[h] = x;
-        }
-        out
     }
 
     /// The reference: the tensor path ([`HoiNet::encode`], [`HoiNet::point_features`],
@@ -348,146 +250,6 @@ impl Predictor {
             }
         }
         (count > 0).then(|| std::array::from_fn(|k| (sum[k] / count as f64) as f32))
-    }
-}
-
-impl Head {
-    fn new(layers: Vec<HostLinear>, channels: &[usize], columns: &[usize], isa: Isa) -> Head {
-        let mut layers = layers.into_iter();
-        let first = layers.next().expect("decoder layers");
-        assert_eq!(first.groups, 1, "the first decoder layer is not grouped");
-        let (f, width) = (first.cin, first.cout);
-        let w1 = Packed::new(f, width, isa, |kk, j| first.weight[j * f + kk]);
-        // Level l's fold: rows c, columns d·width + j, of the first layer's column c·7 + d.
-        let fold = channels
-            .iter()
-            .zip(columns)
-            .map(|(&c, &col)| {
-                Packed::new(c, 7 * width, isa, |ci, dj| {
-                    first.weight[(dj % width) * f + col + ci * 7 + dj / width]
-                })
-            })
-            .collect();
-        let rest: Vec<Layer> = layers
-            .map(|l| {
-                if l.groups == 1 {
-                    let cin = l.cin;
-                    let w = Packed::new(cin, l.cout, isa, |kk, j| l.weight[j * cin + kk]);
-                    Layer::Dense { w, b: l.bias }
-                } else {
-                    Layer::Grouped(l)
-                }
-            })
-            .collect();
-        let out = match rest.last() {
-            Some(Layer::Dense { w, .. }) => w.n,
-            Some(Layer::Grouped(l)) => l.cout,
-            None => width,
-        };
-        assert!(!rest.is_empty(), "decoders have more than one layer");
-        Head { width, w1, b1: first.bias, fold, rest, out }
-    }
-}
-
-impl Layer {
-    /// `[n][cin]` → `[n][cout]`, ReLU when `relu`.
-    fn forward(&self, x: &[f32], n: usize, relu: bool) -> Vec<f32> {
-        match self {
-            Layer::Dense { w, b } => {
-                let mut y = vec![0f32; n * w.n];
-                let ep = Epilogue { bias: Some(b), relu, ..Epilogue::default() };
-                gemm(x, w.k, &[(0, w.k)], n, w, &mut y, w.n, ep);
-                y
-            }
-            Layer::Grouped(l) => {
-                let (gin, gout) = (l.cin / l.groups, l.cout / l.groups);
-                let mut y = vec![0f32; n * l.cout];
-                for (xr, yr) in x.chunks_exact(l.cin).zip(y.chunks_exact_mut(l.cout)) {
-                    for (o, v) in yr.iter_mut().enumerate() {
-                        let xs = &xr[o / gout * gin..(o / gout + 1) * gin];
-                        let ws = &l.weight[o * gin..(o + 1) * gin];
-                        let s = l.bias[o] + xs.iter().zip(ws).map(|(a, b)| a * b).sum::<f32>();
-                        *v = if relu { s.max(0.0) } else { s };
-                    }
-                }
-                y
-            }
-        }
-    }
-}
-
-/// Folds a level into a head's first layer: per grid point (border included, where features
-/// are zero) and displacement `d`, `Σ_c W[j][col + c·7 + d] · f[c]`.
-fn fold(level: &Volume, w: &Packed) -> Volume {
-    let mut out = Volume::zeros(level.dims, w.n);
-    let voxels = out.padded_len() / w.n;
-    let c = level.channels;
-    const ROWS: usize = 48;
-    out.data[..voxels * w.n].par_chunks_mut(ROWS * w.n).enumerate().for_each(|(i, dst)| {
-        let rows = dst.len() / w.n;
-        gemm(&level.data[i * ROWS * c..], c, &[(0, c)], rows, w, dst, w.n, Epilogue::default());
-    });
-    out
-}
-
-/// Adds the folded levels' trilinear samples to a first-layer row.
-fn add_folded(
-    isa: Isa,
-    row: &mut [f32],
-    corners: &[[(usize, f32); 8]],
-    folded: &[Volume],
-    nfold: usize,
-) {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { add_folded_avx512(row, corners, folded, nfold) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { add_folded_avx2(row, corners, folded, nfold) },
-        _ => add_folded_generic::<false>(row, corners, folded, nfold),
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-unsafe fn add_folded_avx512(
-    row: &mut [f32],
-    corners: &[[(usize, f32); 8]],
-    folded: &[Volume],
-    nfold: usize,
-) {
-    add_folded_generic::<true>(row, corners, folded, nfold)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn add_folded_avx2(
-    row: &mut [f32],
-    corners: &[[(usize, f32); 8]],
-    folded: &[Volume],
-    nfold: usize,
-) {
-    add_folded_generic::<true>(row, corners, folded, nfold)
-}
-
-#[inline(always)]
-fn add_folded_generic<const FMA: bool>(
-    row: &mut [f32],
-    corners: &[[(usize, f32); 8]],
-    folded: &[Volume],
-    nfold: usize,
-) {
-    let w = row.len();
-    for (t, cs) in corners.iter().enumerate() {
-        let (d, l) = (t / nfold, t % nfold);
-        let vol = &folded[l];
-        for &(idx, wt) in cs {
-            if wt != 0.0 {
-                let src = &vol.data[idx * vol.channels + d * w..idx * vol.channels + (d + 1) * w];
-                for (r, s) in row.iter_mut().zip(src) {
-                    *r = if FMA { wt.mul_add(*s, *r) } else { *r + wt * s };
-                }
-            }
-        }
     }
 }
 

@@ -28,9 +28,12 @@ impl ModuleMapper for Perturb {
     }
 }
 
-fn clouds(seed: u64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[f32; 3]>) {
+type Cloud = Vec<[f32; 3]>;
+
+/// A human-sized and an object-sized blob of points and queries around them.
+fn clouds(seed: u64) -> (Cloud, Cloud, Cloud) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut around = |c: [f32; 3], r: f32, n: usize| -> Vec<[f32; 3]> {
+    let mut around = |c: [f32; 3], r: f32, n: usize| -> Cloud {
         (0..n).map(|_| std::array::from_fn(|a| c[a] + rng.random_range(-r..r))).collect()
     };
     let human = around([0.0, 0.0, 2.0], 0.5, 3000);

@@ -220,20 +220,24 @@ unsafe fn micro<const MR: usize, const NR: usize, const FMA: bool>(
     b: *const f32,
     acc: &mut [[f32; NR]; MR],
 ) {
+    // A local copy, indexed only by constants after unrolling, lives in registers (the caller's
+    // array is indexed dynamically and would be stored back on every step).
+    let mut r = *acc;
     let mut bp = b;
     for &(off, len) in segs {
         let ap = unsafe { a.add(off) };
         for k in 0..len {
             let bv: [f32; NR] = unsafe { std::ptr::read_unaligned(bp as *const [f32; NR]) };
-            for (i, acc_i) in acc.iter_mut().enumerate() {
+            for (i, r_i) in r.iter_mut().enumerate() {
                 let av = unsafe { *ap.add(i * a_row + k) };
                 for j in 0..NR {
-                    acc_i[j] = fmadd::<FMA>(av, bv[j], acc_i[j]);
+                    r_i[j] = fmadd::<FMA>(av, bv[j], r_i[j]);
                 }
             }
             bp = unsafe { bp.add(NR) };
         }
     }
+    *acc = r;
 }
 
 #[cfg(test)]
