@@ -23,6 +23,11 @@
 //!
 //! Parallelism: triangles are set up in parallel, then the image is split into horizontal bands
 //! that rayon rasterises independently.
+//!
+//! Filling: each row of a wide triangle is first narrowed to a conservative column span from its
+//! edge lines, then every pixel centre in the span gets the exact edge test, so the coverage is
+//! the same as testing the whole bounding box. [`render_ids_into`] skips the barycentrics for
+//! callers that only need depth and ids.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -97,14 +102,18 @@ impl RenderBuffers {
 
 /// One screen-space triangle ready to fill.
 struct Tri {
-    /// Pixel positions of the three corners.
-    p: [[f64; 2]; 3],
+    /// Edge `k` (opposite corner `k`) in canonical form: origin `o`, direction `d` with the sign
+    /// of the canonical order folded in, so `e_k(p) = d.x·(p.y − o.y) − d.y·(p.x − o.x)` is
+    /// bit-identical to [`edge`] (negation is exact in IEEE arithmetic).
+    o: [[f64; 2]; 3],
+    d: [[f64; 2]; 3],
     /// `1 / z` at the corners.
     inv_z: [f64; 3],
-    /// Barycentrics of each corner in the original face (identity unless near-clipped).
-    src: [[f64; 3]; 3],
-    /// Twice the signed area, pixels².
-    area: f64,
+    /// Barycentrics of each corner in the original face; `None` (the identity) unless
+    /// near-clipped.
+    src: Option<Box<[[f64; 3]; 3]>>,
+    /// `1 / (twice the signed area)`, 1/pixels².
+    inv_area: f64,
     instance: u32,
     face: u32,
     /// Inclusive pixel bounds, clamped to the image.
@@ -128,8 +137,23 @@ pub fn render(scene: &[(&TriMesh, u32)], camera: &Camera) -> RenderBuffers {
 /// image and cleared first). Saves the page faults of fresh full-resolution buffers when
 /// rendering many frames.
 pub fn render_into(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderBuffers) {
+    render_impl::<true>(scene, camera, out);
+}
+
+/// [`render_into`] without barycentrics: fills `depth`, `instance` and `face` exactly as
+/// [`render_into`] does and leaves `bary` empty (length 0). For callers that only need
+/// visibility (masks, depth, per-face shading): half the memory traffic of a full render.
+pub fn render_ids_into(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderBuffers) {
+    render_impl::<false>(scene, camera, out);
+}
+
+fn render_impl<const BARY: bool>(
+    scene: &[(&TriMesh, u32)],
+    camera: &Camera,
+    out: &mut RenderBuffers,
+) {
     let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
-    reset(out, w, h);
+    reset(out, w, h, BARY);
     // Triangles in chunks (no concatenation copy), drawn in scene order then face order.
     let chunks: Vec<Vec<Tri>> =
         scene.iter().flat_map(|(m, id)| setup_mesh(m, *id, camera)).collect();
@@ -140,31 +164,38 @@ pub fn render_into(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderB
     let band = band_height(h);
     let n = band * w as usize;
     let bins = bin_by_band(&tris, band, h);
+    // Without barycentrics the bary buffer is empty: give every band an empty slice.
+    let bary_chunks: Vec<&mut [[f32; 3]]> = if BARY {
+        out.bary.chunks_mut(n).collect()
+    } else {
+        (0..h as usize).step_by(band).map(|_| <&mut [[f32; 3]]>::default()).collect()
+    };
     out.depth
         .par_chunks_mut(n)
         .zip(out.instance.par_chunks_mut(n))
         .zip(out.face.par_chunks_mut(n))
-        .zip(out.bary.par_chunks_mut(n))
+        .zip(bary_chunks.into_par_iter())
         .enumerate()
         .for_each(|(b, (((depth, inst), face), bary))| {
             let v_lo = (b * band) as u32;
             let v_hi = v_lo + (depth.len() / w as usize) as u32 - 1;
             let mut bufs = Band { w, v_lo, depth, inst, face, bary };
             for &ti in &bins.ids[bins.start[b]..bins.start[b + 1]] {
-                fill(tris[ti as usize], &mut bufs, v_hi);
+                fill::<BARY>(tris[ti as usize], &mut bufs, v_hi);
             }
         });
 }
 
-/// Resizes `out` to `w × h` and clears it to empty, writing every element once, in parallel.
-fn reset(out: &mut RenderBuffers, w: u32, h: u32) {
+/// Resizes `out` to `w × h` and clears it to empty (`bary` to length 0 unless `bary`), writing
+/// every element once, in parallel.
+fn reset(out: &mut RenderBuffers, w: u32, h: u32, bary: bool) {
     let n = w as usize * h as usize;
     out.width = w;
     out.height = h;
     refill(&mut out.depth, n, f32::INFINITY);
     refill(&mut out.instance, n, u32::MAX);
     refill(&mut out.face, n, u32::MAX);
-    refill(&mut out.bary, n, [0.0; 3]);
+    refill(&mut out.bary, if bary { n } else { 0 }, [0.0; 3]);
 }
 
 /// Sets `v` to `n` copies of `x`: overwrites the kept part and appends the rest in parallel
@@ -259,16 +290,47 @@ fn edge(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
     }
 }
 
-fn fill(t: &Tri, out: &mut Band<'_>, v_hi: u32) {
-    let inv_area = 1.0 / t.area;
+/// Fills the pixels of `t` in the band's rows `out.v_lo..=v_hi`.
+///
+/// Per row, each edge bounds the columns where it can be non-negative (a conservative span,
+/// widened by a pixel against rounding); inside that span every pixel centre gets the exact
+/// edge test, so coverage is bit-identical to testing the whole bounding box.
+fn fill<const BARY: bool>(t: &Tri, out: &mut Band<'_>, v_hi: u32) {
+    let inv_area = t.inv_area;
+    let sign = inv_area.signum();
     for v in t.v0.max(out.v_lo)..=t.v1.min(v_hi) {
         let row = ((v - out.v_lo) * out.w) as usize;
-        for u in t.u0..=t.u1 {
-            let p = [f64::from(u), f64::from(v)];
+        let py = f64::from(v);
+        // e_k(u) = r[k] − d[k].y · (u − o[k].x)
+        let r = [0, 1, 2].map(|k| t.d[k][0] * (py - t.o[k][1]));
+        let (mut lo, mut hi) = (f64::from(t.u0), f64::from(t.u1));
+        // Narrow triangles: testing every pixel is cheaper than three divisions.
+        let edges = if t.u1 - t.u0 >= 8 { 0..3 } else { 0..0 };
+        for k in edges {
+            let b = t.d[k][1] * sign;
+            if b == 0.0 {
+                continue;
+            }
+            // sign · e_k ≥ 0  ⇔  u − o.x ≤ r/d.y (b > 0)  or  ≥ r/d.y (b < 0).
+            let x = t.o[k][0] + r[k] / t.d[k][1];
+            if !x.is_finite() {
+                continue;
+            }
+            if b > 0.0 {
+                hi = hi.min(floor_small(x.clamp(-2.0, 1e15)) + 1.0);
+            } else {
+                lo = lo.max(ceil_small(x.clamp(-1e15, 1e15)) - 1.0);
+            }
+        }
+        if lo > hi {
+            continue;
+        }
+        for u in lo as u32..=hi as u32 {
+            let px = f64::from(u);
             let l = [
-                edge(t.p[1], t.p[2], p) * inv_area,
-                edge(t.p[2], t.p[0], p) * inv_area,
-                edge(t.p[0], t.p[1], p) * inv_area,
+                (r[0] - t.d[0][1] * (px - t.o[0][0])) * inv_area,
+                (r[1] - t.d[1][1] * (px - t.o[1][0])) * inv_area,
+                (r[2] - t.d[2][1] * (px - t.o[2][0])) * inv_area,
             ];
             if l[0] < 0.0 || l[1] < 0.0 || l[2] < 0.0 {
                 continue;
@@ -283,14 +345,22 @@ fn fill(t: &Tri, out: &mut Band<'_>, v_hi: u32) {
             out.depth[i] = z;
             out.inst[i] = t.instance;
             out.face[i] = t.face;
-            let mut b = [0.0f64; 3];
-            for (k, s) in t.src.iter().enumerate() {
-                let wk = iz[k] / inv_z;
-                b[0] += wk * s[0];
-                b[1] += wk * s[1];
-                b[2] += wk * s[2];
+            if BARY {
+                let b = match &t.src {
+                    None => iz.map(|x| x / inv_z),
+                    Some(src) => {
+                        let mut b = [0.0f64; 3];
+                        for (k, s) in src.iter().enumerate() {
+                            let wk = iz[k] / inv_z;
+                            b[0] += wk * s[0];
+                            b[1] += wk * s[1];
+                            b[2] += wk * s[2];
+                        }
+                        b
+                    }
+                };
+                out.bary[i] = b.map(|x| x as f32);
             }
-            out.bary[i] = b.map(|x| x as f32);
         }
     }
 }
@@ -322,30 +392,31 @@ fn setup_mesh(mesh: &TriMesh, instance: u32, camera: &Camera) -> Vec<Vec<Tri>> {
         .collect();
     let (w, h) = (k.width, k.height);
     let nv = cam.len();
-    let face_tris = |(fi, f): (usize, &[u32; 3])| {
-        // At most two triangles per face (a near-clipped quad), without a heap allocation.
-        let mut out: [Option<Tri>; 2] = [None, None];
+    const EYE: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    // Appends the (at most two, for a near-clipped quad) screen triangles of face `fi`.
+    let face_tris = |fi: usize, f: &[u32; 3], out: &mut Vec<Tri>| {
         if f.iter().any(|&i| i as usize >= nv) {
-            return out.into_iter().flatten();
+            return;
         }
         let id = [f[0] as usize, f[1] as usize, f[2] as usize];
-        let eye = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let zs = id.map(|i| cam[i].z);
         if zs.iter().all(|&z| z > NEAR) {
             if let (Some(a), Some(b), Some(c)) = (screen[id[0]], screen[id[1]], screen[id[2]]) {
-                let corners = [(a, zs[0], eye[0]), (b, zs[1], eye[1]), (c, zs[2], eye[2])];
-                out[0] = make_tri(corners, instance, fi as u32, w, h);
+                let corners = [(a, zs[0]), (b, zs[1]), (c, zs[2])];
+                if let Some(t) = make_tri(corners, None, instance, fi as u32, w, h) {
+                    out.push(t);
+                }
             }
-            return out.into_iter().flatten();
+            return;
         }
         if zs.iter().any(|z| !z.is_finite()) || zs.iter().all(|&z| z <= NEAR) {
-            return out.into_iter().flatten();
+            return;
         }
         // Sutherland–Hodgman against z = NEAR, carrying barycentrics of the original face.
         let mut poly: Vec<(Vector3<f64>, [f64; 3])> = Vec::with_capacity(4);
         for k in 0..3 {
             let (pa, pb) = (cam[id[k]], cam[id[(k + 1) % 3]]);
-            let (ba, bb) = (eye[k], eye[(k + 1) % 3]);
+            let (ba, bb) = (EYE[k], EYE[(k + 1) % 3]);
             let (ina, inb) = (pa.z > NEAR, pb.z > NEAR);
             if ina {
                 poly.push((pa, ba));
@@ -361,57 +432,83 @@ fn setup_mesh(mesh: &TriMesh, instance: u32, camera: &Camera) -> Vec<Vec<Tri>> {
         let proj: Vec<Option<[f64; 2]>> = poly.iter().map(|(p, _)| project(p)).collect();
         for j in 1..poly.len().saturating_sub(1) {
             if let (Some(a), Some(b), Some(c)) = (proj[0], proj[j], proj[j + 1]) {
-                let corners = [
-                    (a, poly[0].0.z, poly[0].1),
-                    (b, poly[j].0.z, poly[j].1),
-                    (c, poly[j + 1].0.z, poly[j + 1].1),
-                ];
-                out[j - 1] = make_tri(corners, instance, fi as u32, w, h);
+                let corners = [(a, poly[0].0.z), (b, poly[j].0.z), (c, poly[j + 1].0.z)];
+                let src = [poly[0].1, poly[j].1, poly[j + 1].1];
+                if let Some(t) = make_tri(corners, Some(src), instance, fi as u32, w, h) {
+                    out.push(t);
+                }
             }
         }
-        out.into_iter().flatten()
     };
     const CHUNK: usize = 2048;
     mesh.faces
         .par_chunks(CHUNK)
         .enumerate()
         .map(|(c, fs)| {
-            let mut v = Vec::with_capacity(fs.len() + 8);
-            v.extend(fs.iter().enumerate().flat_map(|(k, f)| face_tris((c * CHUNK + k, f))));
+            let mut v = Vec::new();
+            for (k, f) in fs.iter().enumerate() {
+                face_tris(c * CHUNK + k, f, &mut v);
+            }
             v
         })
         .collect()
 }
 
-/// A screen triangle from `(pixel position, z, source barycentrics)` corners; `None` when it is
-/// degenerate or misses every pixel centre of the image.
+/// `ceil(x)` for `|x| < 2⁵²` without a libm call (baseline x86-64 has no `roundsd`).
+#[inline(always)]
+fn ceil_small(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t < x { t + 1.0 } else { t }
+}
+
+/// `floor(x)` for `|x| < 2⁵²`.
+#[inline(always)]
+fn floor_small(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// A screen triangle from `(pixel position, z)` corners and, for near-clipped pieces, the
+/// barycentrics of each corner in the original face; `None` when it is degenerate or misses
+/// every pixel centre of the image.
 fn make_tri(
-    c: [([f64; 2], f64, [f64; 3]); 3],
+    c: [([f64; 2], f64); 3],
+    src: Option<[[f64; 3]; 3]>,
     instance: u32,
     face: u32,
     w: u32,
     h: u32,
 ) -> Option<Tri> {
     let p = [c[0].0, c[1].0, c[2].0];
-    if p.iter().flatten().any(|x| !x.is_finite()) {
+    let lo = |k: usize| p[0][k].min(p[1][k]).min(p[2][k]);
+    let hi = |k: usize| p[0][k].max(p[1][k]).max(p[2][k]);
+    // Bounds first (cheap, and most small triangles miss every pixel centre). Clamping before
+    // rounding keeps the integer conversions in range; NaN fails the `>` tests below.
+    let (wf, hf) = (f64::from(w) - 1.0, f64::from(h) - 1.0);
+    let (u0, u1) = (ceil_small(lo(0).max(-1.0)).max(0.0), floor_small(hi(0).min(wf + 1.0)).min(wf));
+    let (v0, v1) = (ceil_small(lo(1).max(-1.0)).max(0.0), floor_small(hi(1).min(hf + 1.0)).min(hf));
+    if !(u0 <= u1 && v0 <= v1) || p.iter().flatten().any(|x| !x.is_finite()) {
         return None;
     }
     let area = edge(p[0], p[1], p[2]);
     if area == 0.0 || !area.is_finite() {
         return None;
     }
-    let lo = |k: usize| p[0][k].min(p[1][k]).min(p[2][k]);
-    let hi = |k: usize| p[0][k].max(p[1][k]).max(p[2][k]);
-    let (u0, u1) = (lo(0).ceil().max(0.0), hi(0).floor().min(f64::from(w) - 1.0));
-    let (v0, v1) = (lo(1).ceil().max(0.0), hi(1).floor().min(f64::from(h) - 1.0));
-    if u0 > u1 || v0 > v1 {
-        return None;
-    }
+    // Edge k runs from corner k+1 to corner k+2 (the barycentric order of `fill`).
+    let canon = |a: [f64; 2], b: [f64; 2]| {
+        if (a[0], a[1]) <= (b[0], b[1]) {
+            (a, [b[0] - a[0], b[1] - a[1]])
+        } else {
+            (b, [-(a[0] - b[0]), -(a[1] - b[1])])
+        }
+    };
+    let e = [canon(p[1], p[2]), canon(p[2], p[0]), canon(p[0], p[1])];
     Some(Tri {
-        p,
+        o: e.map(|x| x.0),
+        d: e.map(|x| x.1),
         inv_z: [1.0 / c[0].1, 1.0 / c[1].1, 1.0 / c[2].1],
-        src: [c[0].2, c[1].2, c[2].2],
-        area,
+        src: src.map(Box::new),
+        inv_area: 1.0 / area,
         instance,
         face,
         u0: u0 as u32,

@@ -321,3 +321,43 @@ fn bad_input_is_skipped_or_reported() {
     assert!(render_checked(&[(&m, 0)], &empty).is_err());
     assert!(render(&[(&m, 0)], &empty).depth.is_empty());
 }
+
+/// A scene with occlusion, near-plane clipping, large and tiny triangles.
+fn mixed_scene(cam: &Camera) -> Vec<TriMesh> {
+    vec![
+        to_world(cuboid([-1.5, -1.0, 3.0], [1.5, 1.0, 3.2]), cam),
+        to_world(uv_sphere([0.05, -0.02, 2.0], 0.35, 100, 140), cam),
+        to_world(uv_sphere([0.25, 0.1, 1.6], 0.2, 20, 30), cam),
+        to_world(cuboid([-0.1, 0.2, -0.1], [0.2, 0.5, 0.3]), cam),
+    ]
+}
+
+#[test]
+fn ids_only_render_matches_the_full_render() {
+    for dist in [false, true] {
+        let mut k = Intrinsics::behave_k1().scaled(320, 240);
+        if dist {
+            k.dist = [0.5, -2.6, 0.0005, -0.0003, 1.5, 0.38, -2.4, 1.4];
+        }
+        let cam = moved_camera(k);
+        let meshes = mixed_scene(&cam);
+        let scene: Vec<(&TriMesh, u32)> =
+            meshes.iter().enumerate().map(|(i, m)| (m, i as u32 + 1)).collect();
+        let full = render(&scene, &cam);
+        // Reused buffers that held a different, larger image before.
+        let mut ids = render(&scene, &moved_camera(Intrinsics::behave_k1().scaled(400, 300)));
+        render_ids_into(&scene, &cam, &mut ids);
+        assert!(ids.bary.is_empty());
+        assert_eq!((ids.width, ids.height), (320, 240));
+        assert_eq!(ids.instance, full.instance);
+        assert_eq!(ids.face, full.face);
+        assert!(ids.depth.iter().zip(&full.depth).all(|(a, b)| a.to_bits() == b.to_bits()));
+        // Every instance is visible somewhere, including the near-clipped box.
+        for id in 1..=4 {
+            assert!(full.instance.contains(&id), "instance {id} not drawn (distortion {dist})");
+        }
+        if !dist {
+            check_face_bary(&full, &scene, &cam, 0.02);
+        }
+    }
+}
