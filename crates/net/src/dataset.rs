@@ -97,10 +97,7 @@ fn build(
     seed: u64,
 ) -> Result<TrainingSample> {
     let de = |e: behave_data::DataError| NetError::Data(e.to_string());
-    let params = params_for_body(body, &frame.person_fit().map_err(de)?);
-    let posed =
-        body.forward(&params).map_err(|e| NetError::Data(format!("cannot pose the body: {e}")))?;
-    let body_mesh = body.mesh(&posed);
+    let body_mesh = gt_body_mesh(frame, body)?;
     let template = capture.template(seq.object()).map_err(de)?;
     let pose = frame.object_fit().map_err(de)?;
     let object_mesh = template.posed(&pose);
@@ -115,6 +112,37 @@ fn build(
         object_axes: axes,
     };
     make_sample(human, object, &gt, spec, seed)
+}
+
+/// The frame's ground-truth body mesh. The fit's own mesh `person/fit02/person_fit.ply` is used
+/// when it has `body`'s topology: it was made with the subject's gendered model, which `body`
+/// (one model for the whole dataset, e.g. the neutral open body) is not — posing `body` with a
+/// male subject's parameters misplaces the surface by centimetres. Without that file the fit's
+/// parameters are posed through `body` (pass the subject's model then).
+fn gt_body_mesh(frame: &Frame, body: &Body) -> Result<behave_geom::TriMesh> {
+    let ply = frame.paths.person_fit_ply();
+    if ply.exists() {
+        let m = behave_geom::ply::read(&ply)
+            .map_err(|e| NetError::Data(format!("{}: {e}", ply.display())))?;
+        if m.vertices.len() == body.num_vertices() {
+            return Ok(behave_geom::TriMesh {
+                vertices: m.vertices,
+                faces: body.faces.clone(),
+                colors: None,
+            });
+        }
+        tracing::warn!(
+            "{}: {} vertices, not the body model's {}; posing the fit's parameters instead",
+            ply.display(),
+            m.vertices.len(),
+            body.num_vertices()
+        );
+    }
+    let de = |e: behave_data::DataError| NetError::Data(e.to_string());
+    let params = params_for_body(body, &frame.person_fit().map_err(de)?);
+    let posed =
+        body.forward(&params).map_err(|e| NetError::Data(format!("cannot pose the body: {e}")))?;
+    Ok(body.mesh(&posed))
 }
 
 /// The frame's fused clouds: the release's `person.ply` / `<cat>.ply` when present, else lifted.
