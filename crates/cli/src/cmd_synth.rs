@@ -36,9 +36,15 @@ pub struct SynthArgs {
     /// Comma-separated actions (default: each object's own).
     #[arg(long, value_delimiter = ',')]
     pub actions: Vec<String>,
-    /// Turn off every sensor effect (noise, dropouts, flying pixels, mask and keypoint errors).
+    /// Turn off every sensor effect (noise, dropouts, flying pixels, mask and keypoint errors);
+    /// implies --png-masks.
     #[arg(long)]
     pub clean: bool,
+    /// Write the person and object masks losslessly as `k{k}.person_mask.png` /
+    /// `k{k}.obj_rend_mask.png` instead of the release's JPEG `.jpg` (whose compression blurs
+    /// mask edges); BEHAVE's reader and behave-rs try the `.png` names first.
+    #[arg(long)]
+    pub png_masks: bool,
     /// Add lens distortion to the cameras.
     #[arg(long)]
     pub distortion: bool,
@@ -73,6 +79,10 @@ pub fn run_synth(args: SynthArgs) -> anyhow::Result<()> {
         "capsule" => BodyChoice::Capsule,
         other => bail!("--body `{other}`: expected `open` or `capsule`"),
     };
+    let mut sensor = if args.clean { SensorOptions::clean() } else { SensorOptions::realistic() };
+    if args.png_masks {
+        sensor.jpeg_masks = false;
+    }
     let cfg = SynthConfig {
         sequences: args.sequences,
         frames: args.frames,
@@ -93,7 +103,7 @@ pub fn run_synth(args: SynthArgs) -> anyhow::Result<()> {
             .map(|s| s.trim().to_string())
             .filter(|s| !s.is_empty())
             .collect(),
-        sensor: if args.clean { SensorOptions::clean() } else { SensorOptions::realistic() },
+        sensor,
         distortion: args.distortion,
         force: args.force,
         body,

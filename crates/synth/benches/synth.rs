@@ -1,32 +1,74 @@
-//! Simulator throughput: frames per second for 4 views at 640×480 with all outputs (colour,
-//! depth, three masks, keypoints, fits, meshes, contacts), and bytes written per frame.
-//! Run: `cargo bench -p behave-synth --bench synth`.
+//! Simulator throughput: written frames per second for 4 views at 640×480 with all outputs
+//! (colour, depth, three masks, keypoints, fits, meshes, contacts), bytes written per frame,
+//! and where the time goes.
+//!
+//! - at 1 fps (BEHAVE's main release: 30 motion frames are simulated per written frame) and at
+//!   30 fps (motion amortised: what everything else costs per frame), on all threads;
+//! - a per-stage breakdown (ms per written frame) on one thread, where the stages add up to
+//!   CPU time (see `behave_synth::stages`).
+//!
+//! Run: `cargo bench -p behave-synth --bench synth` (set `RAYON_NUM_THREADS` to pin the
+//! thread count of the throughput runs).
 
-use behave_synth::generate::{BodyChoice, SynthConfig};
+use behave_geom::timing::median_secs;
+use behave_synth::generate::{BodyChoice, Summary, SynthConfig};
+
+fn config(fps: f64, frames: usize) -> SynthConfig {
+    SynthConfig {
+        sequences: 1,
+        frames,
+        fps,
+        objects: vec!["boxmedium".into()],
+        body: BodyChoice::Open,
+        force: true,
+        ..SynthConfig::default()
+    }
+}
+
+fn run(cfg: &SynthConfig, tag: &str) -> Summary {
+    let dir = std::env::temp_dir().join(format!("behave-synth-bench-{}-{tag}", std::process::id()));
+    let s = behave_synth::generate(cfg, &dir).expect("synth");
+    let _ = std::fs::remove_dir_all(&dir);
+    s
+}
+
+fn breakdown(s: &Summary) -> String {
+    let n = s.frames_written.max(1) as f64;
+    s.stages
+        .named()
+        .iter()
+        .map(|(name, secs)| format!("{name} {:.1}", secs / n * 1e3))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 fn main() {
-    let frames = 6;
-    for (label, body) in [("open body", BodyChoice::Open), ("capsule body", BodyChoice::Capsule)] {
-        let cfg = SynthConfig {
-            sequences: 1,
-            frames,
-            objects: vec!["boxmedium".into()],
-            body,
-            force: true,
-            ..SynthConfig::default()
-        };
-        let dir = std::env::temp_dir().join(format!("behave-synth-bench-{}", std::process::id()));
-        let mut bytes = 0;
-        let secs = behave_geom::timing::median_secs(3, || {
-            let s = behave_synth::generate(&cfg, &dir).expect("synth");
-            bytes = s.bytes;
-        });
-        let _ = std::fs::remove_dir_all(&dir);
+    println!(
+        "synth 640x480, 4 views, all outputs, open body, boxmedium lift; {} threads",
+        rayon::current_num_threads()
+    );
+    for (fps, frames, iters) in [(1.0, 6, 1), (30.0, 30, 2)] {
+        let cfg = config(fps, frames);
+        let mut last = Summary::default();
+        let secs = median_secs(iters, || last = run(&cfg, "t"));
         println!(
-            "synth 640x480 x4 views, {label}: {:.2} frames/s ({:.3} s per sequence of {frames} frames incl. motion), {:.0} kB per frame",
+            "  fps {fps:>2}: {:.2} frames/s ({:.2} s for {frames} frames incl. motion), {:.0} kB per frame",
             frames as f64 / secs,
             secs,
-            bytes as f64 / frames as f64 / 1e3
+            last.bytes as f64 / frames as f64 / 1e3
         );
+        println!("    stage ms per frame (all threads, approximate): {}", breakdown(&last));
     }
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let cfg = config(30.0, 10);
+    let s = one.install(|| {
+        run(&cfg, "warm");
+        run(&cfg, "1")
+    });
+    println!(
+        "  one thread, fps 30, {} frames: {:.0} ms CPU per frame; stage ms per frame: {}",
+        s.frames_written,
+        s.stages.total() / s.frames_written.max(1) as f64 * 1e3,
+        breakdown(&s)
+    );
 }

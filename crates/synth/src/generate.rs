@@ -5,11 +5,15 @@ use crate::error::{Result, SynthError};
 use crate::motion::{MOTION_FPS, MotionFrame, actions_for, behaviour, simulate, subject_betas};
 use crate::objects::{self, ObjectModel, template_centre};
 use crate::render::{
-    Drawable, OBJECT, PERSON, body_face_colours, object_face_colours, render_views, room,
+    Drawable, OBJECT, PERSON, PixelRays, ROOM_COLOURS, ViewBuffers, body_face_colours,
+    object_face_colours, room,
 };
 use crate::rig::Rig;
 use crate::sensor::{SensorOptions, depth_to_sensor, mask_with_errors};
+use crate::stages::{Stage, StageClock, StageTimes};
+use crate::writer::{Batch, Writer};
 use behave_body::{Body, BodyParams, Gender};
+use behave_data::imageio::{self, MaskFormat};
 use behave_data::layout::{self, CapturePaths, FramePaths};
 use behave_data::write as w;
 use behave_data::{contacts, info::SeqInfo, info::Split};
@@ -108,6 +112,9 @@ pub struct Summary {
     pub frames_skipped: usize,
     /// Bytes of the per-frame files written.
     pub bytes: u64,
+    /// Time per stage (seconds, summed over threads; see [`StageTimes`]). Writing happens on
+    /// background I/O threads ([`crate::writer`]) and is not a stage.
+    pub stages: StageTimes,
 }
 
 /// Gender of BEHAVE subject `sub`: Sub01–05 male, Sub06–08 female.
@@ -214,15 +221,25 @@ pub fn frame_seed(seed: u64, seq: usize, frame: usize, cam: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Person and occluded-object mask names of camera `k` in the chosen container, and the names
+/// in the other container (removed when a frame is rewritten, so a folder never holds both).
+fn mask_files(k: u32, jpeg: bool) -> ([String; 2], [String; 2]) {
+    let [pm_png, pm_jpg] = layout::person_mask_files(k);
+    let om = layout::object_mask_files(k);
+    let (om_png, om_jpg) = (om[0].clone(), om[2].clone());
+    if jpeg { ([pm_jpg, om_jpg], [pm_png, om_png]) } else { ([pm_png, om_png], [pm_jpg, om_jpg]) }
+}
+
 /// Per-frame files (names relative to the frame folder) whose existence marks a finished frame.
-fn frame_files(folder: &str) -> Vec<String> {
+fn frame_files(folder: &str, jpeg_masks: bool) -> Vec<String> {
     let mut v: Vec<String> = (0..4u32)
         .flat_map(|k| {
+            let [pm, om] = mask_files(k, jpeg_masks).0;
             [
                 layout::color_file(k),
                 layout::depth_file(k),
-                layout::person_mask_file(k),
-                layout::object_mask_file(k),
+                pm,
+                om,
                 layout::object_full_mask_file(k),
                 layout::openpose_file(k),
             ]
@@ -238,10 +255,14 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     let plan = cfg.plan()?;
     let root = CapturePaths::new(out);
     let k = crate::rig::intrinsics(cfg.width, cfg.height, cfg.distortion);
+    let table = RayTable::from_intrinsics(&k);
     for cam in 0..4u32 {
         w::write_intrinsics(out, cam, &k).map_err(data_err)?;
-        w::write_ray_table(out, cam, &RayTable::from_intrinsics(&k)).map_err(data_err)?;
+        w::write_ray_table(out, cam, &table).map_err(data_err)?;
     }
+    let rays = PixelRays::new(&table);
+    let clock = StageClock::default();
+    let writer = Writer::new()?;
     let mut models: Vec<ObjectModel> = Vec::new();
     for p in &plan {
         if !models.iter().any(|m| m.name == p.object) {
@@ -273,22 +294,27 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
             .iter()
             .find(|m| m.name == p.object)
             .ok_or_else(|| SynthError::Other("object model missing".into()))?;
-        let s = sequence(cfg, out, si, p, model, &bar)?;
+        let s = sequence(cfg, out, si, p, model, &rays, &clock, &writer, &bar)?;
         summary.frames_written += s.frames_written;
         summary.frames_skipped += s.frames_skipped;
-        summary.bytes += s.bytes;
         summary.sequences.push(p.name.clone());
     }
+    summary.bytes = writer.finish()?;
     bar.finish_and_clear();
+    summary.stages = clock.times();
     Ok(summary)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn sequence(
     cfg: &SynthConfig,
     out: &Path,
     si: usize,
     p: &SeqPlan,
     model: &ObjectModel,
+    rays: &PixelRays,
+    clock: &StageClock,
+    writer: &Writer,
     bar: &indicatif::ProgressBar,
 ) -> Result<Summary> {
     let root = CapturePaths::new(out);
@@ -298,6 +324,7 @@ fn sequence(
     let rig = Rig::new(&p.date, cfg.width, cfg.height, cfg.distortion)?;
     let step = MOTION_FPS / cfg.fps;
     let n30 = (((cfg.frames - 1) as f64 * step).round() as usize) + 1;
+    let t = clock.start();
     let motion = simulate(
         &body,
         &betas,
@@ -307,7 +334,9 @@ fn sequence(
         n30,
         frame_seed(cfg.seed, si, usize::MAX, 0),
     )?;
+    clock.stop(Stage::Motion, t);
     let seq_dir = root.sequence_dir(&p.name);
+    let t = clock.start();
     w::write_info(&seq_dir, &SeqInfo::standard(&p.date, &p.object, gender, vec![0, 1, 2, 3]))
         .map_err(data_err)?;
     let centre = template_centre(model);
@@ -345,37 +374,35 @@ fn sequence(
         },
     )
     .map_err(data_err)?;
-    let room = room(&rig.stage);
+    clock.stop(Stage::Write, t);
+    let (room_mesh, room_parts) = room(&rig.stage);
     let room_colours: Vec<[u8; 3]> =
-        room.1.iter().map(|&p| if p == 0 { [128, 128, 124] } else { [205, 196, 178] }).collect();
-    let obj_colours = object_face_colours(model);
-    let files = frame_files(&folder);
-    let results: Vec<Result<(bool, u64)>> = (0..cfg.frames)
+        room_parts.iter().map(|&p| ROOM_COLOURS[p.min(1) as usize]).collect();
+    let scene = SeqScene {
+        body: &body,
+        model,
+        folder: &folder,
+        rig: &rig,
+        rays,
+        room: Drawable::new(&room_mesh, &room_colours),
+        body_colours: body_face_colours(&body.faces, body.part_labels.as_deref()),
+        obj_colours: object_face_colours(model),
+    };
+    let files = frame_files(&folder, cfg.sensor.jpeg_masks);
+    let results: Vec<Result<bool>> = (0..cfg.frames)
         .into_par_iter()
         .map(|fi| {
             let name = layout::frame_name(3.0 + fi as f64 / cfg.fps);
             let fp = root.frame(&p.name, &name);
             let done = !cfg.force && files.iter().all(|f| fp.file(f).exists());
-            let r = if done {
-                Ok((false, 0))
+            // After a write error, stop producing frames ([`Writer::finish`] reports it).
+            let r = if done || writer.failed() {
+                Ok(false)
             } else {
                 let m = &motion[((fi as f64 * step).round() as usize).min(n30 - 1)];
-                frame(
-                    cfg,
-                    &fp,
-                    si,
-                    fi,
-                    &body,
-                    model,
-                    &folder,
-                    m,
-                    &rig,
-                    (&room.0, &room_colours),
-                    &obj_colours,
-                    to_pose(m),
-                    smplh(m),
-                )
-                .map(|b| (true, b))
+                let batch = writer.batch();
+                frame(cfg, &fp, si, fi, &scene, m, to_pose(m), smplh(m), clock, batch)
+                    .map(|()| true)
             };
             bar.inc(1);
             r
@@ -383,81 +410,181 @@ fn sequence(
         .collect();
     let mut s = Summary::default();
     for r in results {
-        let (written, b) = r?;
-        if written {
+        if r? {
             s.frames_written += 1;
         } else {
             s.frames_skipped += 1;
         }
-        s.bytes += b;
     }
     Ok(s)
 }
 
+/// What every frame of a sequence shares.
+struct SeqScene<'a> {
+    body: &'a Body,
+    model: &'a ObjectModel,
+    folder: &'a str,
+    rig: &'a Rig,
+    rays: &'a PixelRays,
+    room: Drawable<'a>,
+    body_colours: Vec<[u8; 3]>,
+    obj_colours: Vec<[u8; 3]>,
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SynthError + '_ {
+    move |e| SynthError::io(path, e)
+}
+
+/// Total size of the files under `dir` (recursively), bytes.
+fn folder_bytes(dir: &Path) -> u64 {
+    let Ok(rd) = std::fs::read_dir(dir) else { return 0 };
+    rd.flatten()
+        .map(|e| match e.file_type() {
+            Ok(t) if t.is_dir() => folder_bytes(&e.path()),
+            _ => e.metadata().map(|m| m.len()).unwrap_or(0),
+        })
+        .sum()
+}
+
+/// Computes one frame and queues its files on `batch`; the person fit (the completion marker)
+/// is the batch's final job.
 #[allow(clippy::too_many_arguments)]
 fn frame(
     cfg: &SynthConfig,
     fp: &FramePaths,
     si: usize,
     fi: usize,
-    body: &Body,
-    model: &ObjectModel,
-    folder: &str,
+    sc: &SeqScene,
     m: &MotionFrame,
-    rig: &Rig,
-    room: (&TriMesh, &[[u8; 3]]),
-    obj_colours: &[[u8; 3]],
     obj_pose: behave_data::write::ObjectPose,
     smplh: BodyParams,
-) -> Result<u64> {
+    clock: &StageClock,
+    batch: Batch,
+) -> Result<()> {
+    let t = clock.start();
+    let body = sc.body;
     let posed = body.forward(&m.params).map_err(data_err)?;
     let body_mesh = body.mesh(&posed);
-    let obj_mesh = model.simplified.mesh.transformed(&m.object);
+    let obj_mesh = sc.model.simplified.mesh.transformed(&m.object);
     let draw = [
-        Drawable::new(room.0, room.1.to_vec()),
-        Drawable::new(&body_mesh, body_face_colours(&body_mesh.faces, body.part_labels.as_deref())),
-        Drawable::new(&obj_mesh, obj_colours.to_vec()),
+        sc.room.reborrow(),
+        Drawable::new(&body_mesh, &sc.body_colours),
+        Drawable::new(&obj_mesh, &sc.obj_colours),
     ];
     let kp3 = behave_body::keypoints::keypoints(body, &posed);
-    let mut bytes = 0u64;
-    let (wd, ht) = (cfg.width, cfg.height);
-    for (k, cam) in rig.cameras.iter().enumerate() {
-        let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, si, fi, k));
-        let v = render_views(&draw, cam);
-        let depth =
-            depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);
-        let pm = mask_with_errors(&v.scene.mask(PERSON), wd as usize, &cfg.sensor, &mut rng);
-        let om = mask_with_errors(&v.scene.mask(OBJECT), wd as usize, &cfg.sensor, &mut rng);
-        let full = v.object_only.mask(OBJECT);
-        let kp = crate::keypoints::detect(&kp3, cam, &v.scene, &cfg.sensor, &mut rng);
-        let k = k as u32;
-        w::write_color(&fp.file(&layout::color_file(k)), wd, ht, &v.rgb).map_err(data_err)?;
-        w::write_depth(&fp.file(&layout::depth_file(k)), wd, ht, &depth).map_err(data_err)?;
-        w::write_mask(&fp.file(&layout::person_mask_file(k)), wd, ht, &pm).map_err(data_err)?;
-        w::write_mask(&fp.file(&layout::object_mask_file(k)), wd, ht, &om).map_err(data_err)?;
-        w::write_mask(&fp.file(&layout::object_full_mask_file(k)), wd, ht, &full)
-            .map_err(data_err)?;
-        w::write_openpose(&fp.file(&layout::openpose_file(k)), &kp).map_err(data_err)?;
-    }
-    w::write_object_fit(fp, folder, &obj_pose, Some(&obj_mesh)).map_err(data_err)?;
-    if cfg.contacts {
-        let cb = contacts::ContactBody {
-            mesh: &body_mesh,
-            part_labels: body.part_labels.as_deref(),
-            canonical: Some(&body.v_template),
-        };
-        let opts = contacts::ContactOptions {
-            samples: 2000,
-            seed: frame_seed(cfg.seed, si, fi, 99),
-            ..Default::default()
-        };
-        let c = contacts::annotate(&obj_mesh, &cb, &opts).map_err(data_err)?;
-        contacts::write_contacts(&fp.object_contact_npz(folder), &c).map_err(data_err)?;
-    }
+    clock.stop(Stage::Pose, t);
+    // The four views and the contact annotation are independent: run them side by side.
+    let (views, contacts) = rayon::join(
+        || -> Result<()> {
+            sc.rig.cameras.par_iter().enumerate().try_for_each(|(k, cam)| {
+                view(cfg, fp, si, fi, k as u32, cam, sc.rays, &draw, &kp3, clock, &batch)
+            })
+        },
+        || -> Result<()> {
+            if !cfg.contacts {
+                return Ok(());
+            }
+            let t = clock.start();
+            let cb = contacts::ContactBody {
+                mesh: &body_mesh,
+                part_labels: body.part_labels.as_deref(),
+                canonical: Some(&body.v_template),
+            };
+            let opts = contacts::ContactOptions {
+                samples: 2000,
+                seed: frame_seed(cfg.seed, si, fi, 99),
+                ..Default::default()
+            };
+            let c = contacts::annotate(&obj_mesh, &cb, &opts).map_err(data_err)?;
+            let bytes = contacts::to_npz_bytes(&c).map_err(data_err)?;
+            let path = fp.object_contact_npz(sc.folder);
+            batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
+            clock.stop(Stage::Contacts, t);
+            Ok(())
+        },
+    );
+    views?;
+    contacts?;
+    let (fp1, folder) = (fp.clone(), sc.folder.to_string());
+    batch.add(move || {
+        w::write_object_fit(&fp1, &folder, &obj_pose, Some(&obj_mesh)).map(|()| 0).map_err(data_err)
+    });
     // The person fit is written last: its mesh marks the frame as complete.
-    w::write_person_fit(fp, &smplh, Some(&body_mesh)).map_err(data_err)?;
-    for f in std::fs::read_dir(&fp.dir).map_err(|e| SynthError::io(&fp.dir, e))?.flatten() {
-        bytes += f.metadata().map(|m| m.len()).unwrap_or(0);
+    let fp2 = fp.clone();
+    batch.close(move || {
+        w::write_person_fit(&fp2, &smplh, Some(&body_mesh)).map_err(data_err)?;
+        Ok(folder_bytes(&fp2.dir))
+    });
+    Ok(())
+}
+
+/// Renders, degrades, encodes and writes the files of camera `k`.
+#[allow(clippy::too_many_arguments)]
+fn view(
+    cfg: &SynthConfig,
+    fp: &FramePaths,
+    si: usize,
+    fi: usize,
+    k: u32,
+    cam: &behave_geom::Camera,
+    rays: &PixelRays,
+    draw: &[Drawable; 3],
+    kp3: &[Option<[f64; 3]>],
+    clock: &StageClock,
+    batch: &Batch,
+) -> Result<()> {
+    let (wd, ht) = (cfg.width, cfg.height);
+    let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, si, fi, k as usize));
+    let t = clock.start();
+    let mut v = ViewBuffers::take();
+    v.render(draw, cam, rays);
+    clock.stop(Stage::Render, t);
+    let t = clock.start();
+    let depth = depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);
+    let pm = mask_with_errors(&v.scene.mask(PERSON), wd as usize, &cfg.sensor, &mut rng);
+    let om = mask_with_errors(&v.scene.mask(OBJECT), wd as usize, &cfg.sensor, &mut rng);
+    let full = v.object_only.mask(OBJECT);
+    clock.stop(Stage::Sensor, t);
+    let t = clock.start();
+    let kp = crate::keypoints::detect(kp3, cam, &v.scene, &cfg.sensor, &mut rng);
+    clock.stop(Stage::Keypoints, t);
+    let t = clock.start();
+    let jpeg = cfg.sensor.jpeg_masks;
+    let ([pm_name, om_name], stale) = mask_files(k, jpeg);
+    let encode_mask = |m: &[bool]| -> Result<Vec<u8>> {
+        if jpeg {
+            let gray: Vec<u8> = m.iter().map(|&b| if b { 255 } else { 0 }).collect();
+            crate::jpeg::encode_gray(wd, ht, &gray, crate::jpeg::QUALITY).map_err(SynthError::Other)
+        } else {
+            imageio::encode_mask(wd, ht, m, MaskFormat::Png).map_err(data_err)
+        }
+    };
+    let files: [(String, Vec<u8>); 6] = [
+        (
+            layout::color_file(k),
+            crate::jpeg::encode_rgb(wd, ht, &v.rgb, crate::jpeg::QUALITY)
+                .map_err(SynthError::Other)?,
+        ),
+        (layout::depth_file(k), imageio::encode_depth_png(wd, ht, &depth).map_err(data_err)?),
+        (pm_name, encode_mask(&pm)?),
+        (om_name, encode_mask(&om)?),
+        (
+            layout::object_full_mask_file(k),
+            imageio::encode_mask(wd, ht, &full, MaskFormat::Png).map_err(data_err)?,
+        ),
+        (layout::openpose_file(k), kp.to_json().map_err(data_err)?.into_bytes()),
+    ];
+    v.give_back();
+    clock.stop(Stage::Encode, t);
+    for name in stale {
+        let path = fp.file(&name);
+        if path.exists() {
+            std::fs::remove_file(&path).map_err(io_err(&path))?;
+        }
     }
-    Ok(bytes)
+    for (name, bytes) in files {
+        let path = fp.file(&name);
+        batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
+    }
+    Ok(())
 }

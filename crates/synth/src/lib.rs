@@ -11,6 +11,9 @@
 //!   play, typing, lean, free) with contacts reached by IK and penetration resolved;
 //! - [`render`] and [`sensor`]: per-camera colour, depth and masks with Kinect-like noise;
 //! - [`keypoints`]: simulated OpenPose BODY_25 detections;
+//! - [`jpeg`]: the fast, deterministic baseline JPEG encoder of the colour images and masks;
+//! - [`stages`]: per-stage timing of frame generation (for the benchmark);
+//! - [`writer`]: background I/O threads for the per-frame files (atomic, durable, ordered);
 //! - [`generate`]: [`generate()`] writes a whole capture in BEHAVE's layout (deterministic,
 //!   parallel over frames, resumable) — the entry point of `behave synth` and `behave demo`.
 
@@ -20,11 +23,14 @@ pub mod objects;
 pub use error::{Result, SynthError};
 pub mod capsule;
 pub mod generate;
+pub mod jpeg;
 pub mod keypoints;
 pub mod motion;
 pub mod render;
 pub mod rig;
 pub mod sensor;
 pub mod skeleton;
+pub mod stages;
+pub mod writer;
 
 pub use generate::{BodyChoice, Summary, SynthConfig, generate};

@@ -1,13 +1,22 @@
 //! Per-camera images of one frame: a room (floor and walls), the body and the object rendered
-//! with [`behave_geom::raster::render`], Lambert-shaded with a light at the camera.
+//! with [`behave_geom::raster`], Lambert-shaded with a light at the camera.
 //!
 //! Instance ids: [`ROOM`], [`PERSON`], [`OBJECT`]. Colours: one per body part (BEHAVE's 14
 //! labels), one per object part (the recipe's colours), a grey floor and beige walls.
+//!
+//! One camera costs two raster passes: the whole scene once (depth, instance id and face id
+//! per pixel; no barycentrics), from which the shaded colour, the viewing cosine, the person
+//! mask and the occluded object mask all follow, and the object's triangles alone for the
+//! un-occluded object mask. Shading needs no surface point: the per-pixel unit ray
+//! ([`PixelRays`], from the undistorted ray table) dotted with the face normal rotated into the
+//! camera frame gives the viewing cosine directly.
 
 use crate::objects::ObjectModel;
-use behave_geom::raster::{RenderBuffers, render};
-use behave_geom::{Camera, Rigid, TriMesh};
+use behave_geom::raster::{RenderBuffers, render_ids_into};
+use behave_geom::{Camera, RayTable, Rigid, TriMesh};
 use nalgebra::Vector3;
+use std::borrow::Cow;
+use std::sync::Mutex;
 
 /// Instance id of the room.
 pub const ROOM: u32 = 0;
@@ -33,6 +42,9 @@ pub const BODY_PART_COLOURS: [[u8; 3]; 14] = [
     [50, 70, 140],
     [50, 70, 140],
 ];
+
+/// Floor and wall colours of the room (part 0 and 1 of [`room`]).
+pub const ROOM_COLOURS: [[u8; 3]; 2] = [[128, 128, 124], [205, 196, 178]];
 
 /// The room around the rig, in world coordinates: a 9 m × 9 m floor and four 3 m walls, each
 /// split into 0.5 m cells (so lens distortion stays accurate), with a part per face
@@ -78,16 +90,25 @@ pub struct Drawable<'a> {
     /// World-space mesh.
     pub mesh: &'a TriMesh,
     /// RGB per face.
-    pub face_colour: Vec<[u8; 3]>,
-    /// Unit normal per face.
-    pub normals: Vec<[f32; 3]>,
+    pub face_colour: &'a [[u8; 3]],
+    /// Unit normal per face (world frame).
+    pub normals: Cow<'a, [[f32; 3]]>,
 }
 
 impl<'a> Drawable<'a> {
-    /// Prepares `mesh` with a colour per face.
-    pub fn new(mesh: &'a TriMesh, face_colour: Vec<[u8; 3]>) -> Self {
-        let normals = mesh.face_normals();
-        Drawable { mesh, face_colour, normals }
+    /// Prepares `mesh` with a colour per face (`face_colour.len()` = number of faces).
+    pub fn new(mesh: &'a TriMesh, face_colour: &'a [[u8; 3]]) -> Self {
+        Drawable { mesh, face_colour, normals: Cow::Owned(mesh.face_normals()) }
+    }
+
+    /// The same drawable, borrowing (not copying) this one's normals: for static geometry
+    /// (the room) prepared once per sequence.
+    pub fn reborrow(&self) -> Drawable<'_> {
+        Drawable {
+            mesh: self.mesh,
+            face_colour: self.face_colour,
+            normals: Cow::Borrowed(&self.normals),
+        }
     }
 }
 
@@ -112,51 +133,111 @@ pub fn object_face_colours(model: &ObjectModel) -> Vec<[u8; 3]> {
         .collect()
 }
 
-/// Everything rendered for one camera.
-pub struct Views {
-    /// Render of the whole scene.
+/// Unit viewing ray per pixel in the camera frame, `(x, y, 1) / ‖(x, y, 1)‖` from a
+/// [`RayTable`] (so lens distortion is accounted for); zero where the table has no ray.
+/// Computed once per intrinsics and shared by every view and frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PixelRays {
+    /// Row-major unit rays, `v * width + u`.
+    pub dirs: Vec<[f32; 3]>,
+}
+
+impl PixelRays {
+    /// Normalises the rays of `table`.
+    pub fn new(table: &RayTable) -> PixelRays {
+        let dirs = table
+            .rays
+            .iter()
+            .map(|&[x, y]| {
+                if x.is_finite() && y.is_finite() {
+                    let n = (x * x + y * y + 1.0).sqrt();
+                    [x / n, y / n, 1.0 / n]
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
+        PixelRays { dirs }
+    }
+}
+
+/// Everything rendered for one camera. Reusable: [`ViewBuffers::take`] hands out a pooled one
+/// and [`ViewBuffers::give_back`] returns it, so full-resolution buffers are not re-allocated
+/// (and page-faulted) for every view.
+#[derive(Debug)]
+pub struct ViewBuffers {
+    /// Render of the whole scene (depth, instance and face per pixel; `bary` is empty).
     pub scene: RenderBuffers,
     /// Render of the object alone (for `obj_rend_full`).
     pub object_only: RenderBuffers,
     /// Shaded RGB, `3 · W · H`.
     pub rgb: Vec<u8>,
-    /// Cosine between the surface normal and the viewing ray per pixel (0 where empty).
+    /// |cos| of the angle between the face normal and the viewing ray per pixel (0 where empty).
     pub cos_view: Vec<f32>,
+    /// Face normals of each drawable in the camera frame (scratch).
+    normals_cam: [Vec<[f32; 3]>; 3],
 }
 
-/// Renders the room, body and object (`draw[0..3]`, in instance order) through `cam`.
-pub fn render_views(draw: &[Drawable; 3], cam: &Camera) -> Views {
-    let scene_list: Vec<(&TriMesh, u32)> =
-        draw.iter().enumerate().map(|(i, d)| (d.mesh, i as u32)).collect();
-    let scene = render(&scene_list, cam);
-    let object_only = render(&[(draw[2].mesh, OBJECT)], cam);
-    let n = scene.depth.len();
-    let mut rgb = vec![0u8; 3 * n];
-    let mut cos_view = vec![0f32; n];
-    let centre = cam.centre();
-    for i in 0..n {
-        let inst = scene.instance[i];
-        if inst == u32::MAX {
-            continue;
-        }
-        let d = &draw[inst as usize];
-        let f = scene.face[i] as usize;
-        let face = d.mesh.faces[f];
-        let b = scene.bary[i];
-        let mut p = Vector3::zeros();
-        for k in 0..3 {
-            let q = d.mesh.vertices[face[k] as usize];
-            p += Vector3::new(q[0] as f64, q[1] as f64, q[2] as f64) * b[k] as f64;
-        }
-        let view = (p - centre).normalize();
-        let nrm = d.normals[f];
-        let c = (view.x * nrm[0] as f64 + view.y * nrm[1] as f64 + view.z * nrm[2] as f64).abs();
-        cos_view[i] = c as f32;
-        let base = d.face_colour[f];
-        let shade = 0.35 + 0.65 * c;
-        for k in 0..3 {
-            rgb[3 * i + k] = (base[k] as f64 * shade).round().clamp(0.0, 255.0) as u8;
+static POOL: Mutex<Vec<ViewBuffers>> = Mutex::new(Vec::new());
+
+impl ViewBuffers {
+    /// A buffer set from the pool (or a new one).
+    pub fn take() -> ViewBuffers {
+        POOL.lock().ok().and_then(|mut p| p.pop()).unwrap_or_else(|| ViewBuffers {
+            scene: RenderBuffers::empty(0, 0),
+            object_only: RenderBuffers::empty(0, 0),
+            rgb: Vec::new(),
+            cos_view: Vec::new(),
+            normals_cam: Default::default(),
+        })
+    }
+
+    /// Returns a buffer set to the pool.
+    pub fn give_back(self) {
+        if let Ok(mut p) = POOL.lock() {
+            // Bounded: more than a few sets only appear under deep work stealing.
+            if p.len() < 16 {
+                p.push(self);
+            }
         }
     }
-    Views { scene, object_only, rgb, cos_view }
+
+    /// Renders the room, body and object (`draw[0..3]`, in instance order) through `cam`.
+    /// `rays` are the unit pixel rays of `cam`'s intrinsics.
+    pub fn render(&mut self, draw: &[Drawable; 3], cam: &Camera, rays: &PixelRays) {
+        let scene_list: Vec<(&TriMesh, u32)> =
+            draw.iter().enumerate().map(|(i, d)| (d.mesh, i as u32)).collect();
+        render_ids_into(&scene_list, cam, &mut self.scene);
+        render_ids_into(&[(draw[2].mesh, OBJECT)], cam, &mut self.object_only);
+        // World normals → camera frame: n_c = Rᵀ n_w.
+        let r = cam.cam_to_world.r.cast::<f32>();
+        for (d, out) in draw.iter().zip(self.normals_cam.iter_mut()) {
+            out.clear();
+            out.extend(d.normals.iter().map(|n| {
+                let c = r.tr_mul(&Vector3::new(n[0], n[1], n[2]));
+                [c.x, c.y, c.z]
+            }));
+        }
+        let n = self.scene.depth.len();
+        self.rgb.clear();
+        self.rgb.resize(3 * n, 0);
+        self.cos_view.clear();
+        self.cos_view.resize(n, 0.0);
+        for i in 0..n {
+            let inst = self.scene.instance[i];
+            if inst as usize >= draw.len() {
+                continue;
+            }
+            let f = self.scene.face[i] as usize;
+            let nrm = self.normals_cam[inst as usize][f];
+            let ray = rays.dirs.get(i).copied().unwrap_or([0.0; 3]);
+            let c = (ray[0] * nrm[0] + ray[1] * nrm[1] + ray[2] * nrm[2]).abs().min(1.0);
+            self.cos_view[i] = c;
+            let base = draw[inst as usize].face_colour[f];
+            let shade = 0.35 + 0.65 * c;
+            for (o, &b) in self.rgb[3 * i..3 * i + 3].iter_mut().zip(&base) {
+                *o = (f32::from(b) * shade + 0.5) as u8;
+            }
+        }
+    }
 }

@@ -11,11 +11,18 @@
 //! - flying pixels: at depth edges (a 4-neighbour more than 5 cm away), 50 % of the pixels take
 //!   a depth between the two surfaces;
 //! - mask boundary errors: each mask is dilated or eroded by 1–3 px (random per camera);
-//! - JPEG artefacts in masks come from the `.jpg` container BEHAVE uses (always).
+//! - mask container ([`SensorOptions::jpeg_masks`]): by default the person and occluded-object
+//!   masks are written as BEHAVE releases them, `k{k}.person_mask.jpg` and
+//!   `k{k}.obj_rend_mask.jpg`, whose JPEG compression blurs the 0/255 edges (readers threshold at
+//!   127, so a boundary pixel can flip). Off (`--png-masks`, and implied by `--clean`), they are
+//!   written losslessly as `k{k}.person_mask.png` and `k{k}.obj_rend_mask.png`: the same stems
+//!   with the `.png` extension that BEHAVE's own reader (`frame_data.get_mask_file`) and
+//!   `behave_data` try first, so either container reads back through the same lookup. The full
+//!   object mask is always the lossless `k{k}.obj_rend_full.png`.
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, Geometric, StandardNormal};
 
 /// Which sensor effects are applied.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,6 +35,8 @@ pub struct SensorOptions {
     pub flying_pixels: bool,
     /// Mask boundary errors of 1–3 px.
     pub mask_errors: bool,
+    /// Person and object masks as the release's lossy `.jpg` (true) or lossless `.png` (false).
+    pub jpeg_masks: bool,
     /// Pixel noise (σ, pixels) of the 2-D keypoints; 0 = exact projections.
     pub keypoint_sigma: f64,
     /// Probability of a left/right swap of the 2-D keypoints per view.
@@ -42,17 +51,19 @@ impl SensorOptions {
             dropouts: true,
             flying_pixels: true,
             mask_errors: true,
+            jpeg_masks: true,
             keypoint_sigma: 2.0,
             keypoint_swap: 0.03,
         }
     }
-    /// Everything off (`--clean`).
+    /// Everything off (`--clean`), masks lossless.
     pub fn clean() -> Self {
         SensorOptions {
             depth_noise: false,
             dropouts: false,
             flying_pixels: false,
             mask_errors: false,
+            jpeg_masks: false,
             keypoint_sigma: 0.0,
             keypoint_swap: 0.0,
         }
@@ -65,8 +76,14 @@ impl Default for SensorOptions {
     }
 }
 
+/// Probability of a random depth dropout per pixel.
+pub const DROPOUT_RATE: f64 = 0.003;
+
 /// Applies depth effects to `depth` (metres, `INFINITY` = empty) and returns whole millimetres
 /// (0 = missing). `cos_view` is the per-pixel cosine between normal and viewing ray.
+///
+/// Random dropouts are drawn as geometric gaps between dropped pixels (the same Bernoulli
+/// process as one draw per pixel, with far fewer draws).
 pub fn depth_to_sensor(
     depth: &[f32],
     cos_view: &[f32],
@@ -75,94 +92,151 @@ pub fn depth_to_sensor(
     rng: &mut ChaCha8Rng,
 ) -> Vec<u16> {
     let n = depth.len();
-    let mut z: Vec<f64> =
-        depth.iter().map(|&d| if d.is_finite() { d as f64 } else { 0.0 }).collect();
-    if opts.flying_pixels {
-        let orig = z.clone();
-        let h = n / width.max(1);
+    let clean: Vec<f32> =
+        depth.iter().map(|&d| if d.is_finite() && d > 0.0 { d } else { 0.0 }).collect();
+    let mut z = clean.clone();
+    if opts.flying_pixels && width > 0 {
+        let h = n / width;
+        // The farther 4-neighbour more than 5 cm behind each pixel (0 = none; missing
+        // neighbours are 0 and never qualify), then a coin flip per edge pixel.
+        let mut far = vec![0f32; width];
         for v in 0..h {
+            let row = &clean[v * width..(v + 1) * width];
+            let behind = |o: f32, d: f32| if o - d > 0.05 { o } else { 0.0 };
             for u in 0..width {
-                let i = v * width + u;
-                if orig[i] == 0.0 {
-                    continue;
+                let d = row[u];
+                let l = if u > 0 { behind(row[u - 1], d) } else { 0.0 };
+                let r = if u + 1 < width { behind(row[u + 1], d) } else { 0.0 };
+                far[u] = l.max(r);
+            }
+            for other in [v.checked_sub(1), Some(v + 1).filter(|&x| x < h)].into_iter().flatten() {
+                let o = &clean[other * width..(other + 1) * width];
+                for ((f, &a), &d) in far.iter_mut().zip(o).zip(row) {
+                    *f = f.max(behind(a, d));
                 }
-                let mut far: f64 = 0.0;
-                for (du, dv) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)] {
-                    let (uu, vv) = (u as i64 + du, v as i64 + dv);
-                    if uu < 0 || vv < 0 || uu >= width as i64 || vv >= h as i64 {
-                        continue;
-                    }
-                    let o = orig[vv as usize * width + uu as usize];
-                    if o > 0.0 && o - orig[i] > 0.05 {
-                        far = far.max(o);
-                    }
-                }
-                if far > 0.0 && rng.random::<f64>() < 0.5 {
-                    let a: f64 = rng.random();
-                    z[i] = orig[i] + a * (far - orig[i]);
+            }
+            for u in 0..width {
+                let (d, f) = (row[u], far[u]);
+                if d > 0.0 && f > 0.0 && rng.random::<f64>() < 0.5 {
+                    let a: f32 = rng.random();
+                    z[v * width + u] = d + a * (f - d);
                 }
             }
         }
     }
     if opts.depth_noise {
-        let unit = Normal::new(0.0, 1.0).unwrap_or_else(|_| unreachable_normal());
-        let bias_unit: f64 = rng.random_range(-1.0..1.0);
+        let bias_unit: f32 = rng.random_range(-1.0..1.0);
         for d in z.iter_mut().filter(|d| **d > 0.0) {
             let sigma = 0.001 + 0.0015 * *d;
-            *d += sigma * unit.sample(rng) + bias_unit * (0.001 + 0.001 * *d);
+            let g: f32 = StandardNormal.sample(rng);
+            *d += sigma * g + bias_unit * (0.001 + 0.001 * *d);
         }
     }
     if opts.dropouts {
-        for i in 0..n {
-            if z[i] > 0.0 && (cos_view[i] < 0.12 || rng.random::<f64>() < 0.003) {
+        for (d, &c) in z.iter_mut().zip(cos_view) {
+            if c < 0.12 {
+                *d = 0.0;
+            }
+        }
+        if let Ok(gap) = Geometric::new(DROPOUT_RATE) {
+            let mut i = gap.sample(rng) as usize;
+            while i < n {
                 z[i] = 0.0;
+                i = i.saturating_add(1 + gap.sample(rng) as usize);
             }
         }
     }
-    z.iter()
-        .map(|&d| if d > 0.0 { (d * 1000.0).round().clamp(0.0, 65535.0) as u16 } else { 0 })
-        .collect()
+    // Round half up (values are positive); the cast saturates at 65535.
+    z.iter().map(|&d| if d > 0.0 { (d * 1000.0 + 0.5) as u16 } else { 0 }).collect()
 }
 
-fn unreachable_normal() -> Normal<f64> {
-    // N(0, 1) is always constructible; this keeps library code free of unwrap.
-    Normal::new(0.0, 1.0).unwrap_or_else(|_| unreachable_normal())
-}
-
-/// Dilates (`r > 0`) or erodes (`r < 0`) a mask by `|r|` pixels (square structuring element).
+/// Dilates (`r > 0`) or erodes (`r < 0`) a mask by `|r|` pixels (square structuring element);
+/// pixels outside the image count as background. Works on the bounding box of the mask only,
+/// separably with running counts: O(box pixels) whatever the radius.
 pub fn morph(mask: &[bool], width: usize, r: i32) -> Vec<bool> {
     if r == 0 || width == 0 {
         return mask.to_vec();
     }
     let h = mask.len() / width;
+    let mut out = vec![false; mask.len()];
+    // Only the bounding box of the set pixels (grown by r when dilating) can be set.
+    let Some((u0, u1, v0, v1)) = bounding_box(mask, width) else { return out };
+    let ru = r.unsigned_abs() as usize;
+    let (u0, v0) = if r > 0 { (u0.saturating_sub(ru), v0.saturating_sub(ru)) } else { (u0, v0) };
+    let (u1, v1) = if r > 0 { ((u1 + ru).min(width - 1), (v1 + ru).min(h - 1)) } else { (u1, v1) };
+    let (bw, bh) = (u1 + 1 - u0, v1 + 1 - v0);
+    let sub: Vec<bool> =
+        (v0..=v1).flat_map(|v| mask[v * width + u0..=v * width + u1].iter().copied()).collect();
+    // Pixels outside the box are background, like pixels outside the image.
+    let m = morph_box(&sub, bw, bh, r);
+    for (v, row) in m.chunks(bw).enumerate() {
+        out[(v0 + v) * width + u0..][..bw].copy_from_slice(row);
+    }
+    out
+}
+
+/// Inclusive `(u0, u1, v0, v1)` of the set pixels; `None` when none is set.
+fn bounding_box(mask: &[bool], width: usize) -> Option<(usize, usize, usize, usize)> {
+    let mut b: Option<(usize, usize, usize, usize)> = None;
+    for (v, row) in mask.chunks(width).enumerate() {
+        let Some(first) = row.iter().position(|&x| x) else { continue };
+        let last = row.iter().rposition(|&x| x).unwrap_or(first);
+        b = Some(match b {
+            None => (first, last, v, v),
+            Some((a, c, v0, _)) => (a.min(first), c.max(last), v0, v),
+        });
+    }
+    b
+}
+
+/// [`morph`] of a whole `w × h` image: separable, with running counts (O(pixels) whatever
+/// the radius).
+fn morph_box(mask: &[bool], width: usize, h: usize, r: i32) -> Vec<bool> {
     let grow = r > 0;
     let r = r.unsigned_abs() as usize;
-    // Separable: rows then columns.
-    let pass = |src: &[bool], horizontal: bool| -> Vec<bool> {
-        let mut out = vec![false; src.len()];
-        for v in 0..h {
-            for u in 0..width {
-                let mut acc = !grow;
-                for d in 0..=2 * r {
-                    let o = d as i64 - r as i64;
-                    let (uu, vv) = if horizontal {
-                        (u as i64 + o, v as i64)
-                    } else {
-                        (u as i64, v as i64 + o)
-                    };
-                    let val = if uu < 0 || vv < 0 || uu >= width as i64 || vv >= h as i64 {
-                        false
-                    } else {
-                        src[vv as usize * width + uu as usize]
-                    };
-                    if grow { acc |= val } else { acc &= val }
-                }
-                out[v * width + u] = acc;
+    let full = 2 * r + 1;
+    // A window of `cnt` set pixels out of `len` in-image pixels passes when...
+    let pass = |cnt: usize, len: usize| if grow { cnt > 0 } else { len == full && cnt == full };
+    // Rows: prefix counts per row.
+    let mut rows = vec![false; mask.len()];
+    let mut prefix = vec![0usize; width + 1];
+    for v in 0..h {
+        let src = &mask[v * width..(v + 1) * width];
+        for u in 0..width {
+            prefix[u + 1] = prefix[u] + src[u] as usize;
+        }
+        let dst = &mut rows[v * width..(v + 1) * width];
+        for (u, o) in dst.iter_mut().enumerate() {
+            let (a, b) = (u.saturating_sub(r), (u + r).min(width - 1));
+            *o = pass(prefix[b + 1] - prefix[a], b - a + 1);
+        }
+    }
+    // Columns: a running count per column over rows v − r ..= v + r.
+    let mut out = vec![false; mask.len()];
+    let mut count = vec![0usize; width];
+    for row in rows.chunks(width).take(r.min(h)) {
+        for (c, &b) in count.iter_mut().zip(row) {
+            *c += b as usize;
+        }
+    }
+    for v in 0..h {
+        if v + r < h {
+            for (c, &b) in count.iter_mut().zip(&rows[(v + r) * width..(v + r + 1) * width]) {
+                *c += b as usize;
             }
         }
-        out
-    };
-    pass(&pass(mask, true), false)
+        if v > r {
+            let old = v - r - 1;
+            for (c, &b) in count.iter_mut().zip(&rows[old * width..(old + 1) * width]) {
+                *c -= b as usize;
+            }
+        }
+        let len = (v + r).min(h - 1) + 1 - v.saturating_sub(r);
+        for (o, &c) in out[v * width..(v + 1) * width].iter_mut().zip(&count) {
+            *o = pass(c, len);
+        }
+    }
+    out
 }
 
 /// The mask as the sensor pipeline delivers it: dilated or eroded by 1–3 px when enabled.
@@ -236,5 +310,59 @@ mod tests {
         let count = |m: &[bool]| m.iter().filter(|&&b| b).count();
         assert_eq!(count(&morph(&m, w, 2)), 14 * 14);
         assert_eq!(count(&morph(&m, w, -3)), 4 * 4);
+    }
+
+    /// The definition, pixel by pixel: any (dilation) or all (erosion) of the (2r+1)² square,
+    /// pixels outside the image being background.
+    fn morph_reference(mask: &[bool], w: usize, r: i32) -> Vec<bool> {
+        let h = mask.len() / w;
+        let k = r.abs() as i64;
+        (0..mask.len())
+            .map(|i| {
+                let (u, v) = ((i % w) as i64, (i / w) as i64);
+                let mut vals = (-k..=k).flat_map(|dv| (-k..=k).map(move |du| (u + du, v + dv)));
+                let at = |(x, y): (i64, i64)| {
+                    x >= 0
+                        && y >= 0
+                        && x < w as i64
+                        && y < h as i64
+                        && mask[y as usize * w + x as usize]
+                };
+                if r > 0 { vals.any(at) } else { vals.all(at) }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fast_morphology_equals_the_definition() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for (w, h) in [(37usize, 23usize), (8, 3), (1, 9), (30, 30)] {
+            // Blobs plus salt noise, touching the borders.
+            let m: Vec<bool> = (0..w * h)
+                .map(|i| {
+                    let (u, v) = ((i % w) as f64, (i / w) as f64);
+                    let blob = (u - 10.0).powi(2) + (v - 8.0).powi(2) < 40.0;
+                    // The 30×30 case: one blob away from the borders (a small bounding box).
+                    if w == 30 { blob } else { blob || rng.random::<f64>() < 0.1 }
+                })
+                .collect();
+            for r in [-3, -2, -1, 1, 2, 3] {
+                assert_eq!(morph(&m, w, r), morph_reference(&m, w, r), "{w}x{h} r={r}");
+            }
+            assert!(morph(&vec![false; w * h], w, 2).iter().all(|&b| !b));
+        }
+    }
+
+    #[test]
+    fn dropouts_are_the_documented_fraction() {
+        let n = 400_000;
+        let depth = vec![2.0f32; n];
+        let cosv = vec![1.0f32; n];
+        let opts = SensorOptions { dropouts: true, ..SensorOptions::clean() };
+        let out = depth_to_sensor(&depth, &cosv, 800, &opts, &mut ChaCha8Rng::seed_from_u64(9));
+        let missing = out.iter().filter(|&&d| d == 0).count() as f64 / n as f64;
+        // Binomial sd at n = 4e5 and p = 0.003: 8.7e-5.
+        assert!((missing - DROPOUT_RATE).abs() < 4e-4, "dropout fraction {missing}");
+        assert!(out.iter().all(|&d| d == 0 || d == 2000));
     }
 }

@@ -84,12 +84,59 @@ fn clean_capture_matches_ground_truth_and_is_deterministic() {
     for f in [
         "t0003.000/k1.color.jpg",
         "t0003.000/k2.depth.png",
+        "t0003.000/k0.person_mask.png",
+        "t0004.000/k3.obj_rend_full.png",
+        "t0004.000/k2.color.json",
         "t0004.000/person/fit02/person_fit.pkl",
     ] {
         let a = std::fs::read(dir.path().join("sequences").join(seq).join(f)).unwrap();
         let b = std::fs::read(dir2.path().join("sequences").join(seq).join(f)).unwrap();
         assert!(a == b, "{f} differs between runs with the same seed");
     }
+}
+
+#[test]
+fn mask_container_is_switchable_and_never_doubled() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = config(true);
+    cfg.sequences = 1;
+    cfg.frames = 1;
+    // --clean implies lossless masks.
+    assert!(!cfg.sensor.jpeg_masks);
+    behave_synth::generate(&cfg, dir.path()).unwrap();
+    let cap = Capture::open(dir.path()).unwrap();
+    let seq = cap.sequence(&cap.sequences[0]).unwrap();
+    let frame = seq.frame_list().into_iter().next().unwrap();
+    let f = |n: &str| frame.paths.file(n);
+    for k in 0..4 {
+        assert!(f(&format!("k{k}.person_mask.png")).exists());
+        assert!(f(&format!("k{k}.obj_rend_mask.png")).exists());
+        assert!(!f(&format!("k{k}.person_mask.jpg")).exists());
+    }
+    // Lossless: every value is exactly 0 or 255 (no compression ringing).
+    let img = image::open(f("k1.person_mask.png")).unwrap().to_luma8();
+    assert!(img.pixels().all(|p| p.0[0] == 0 || p.0[0] == 255));
+    assert!(img.pixels().any(|p| p.0[0] == 255));
+    let png_mask = frame.person_mask(1).unwrap();
+    // The release's JPEG container: rewriting swaps the files, never leaving both.
+    cfg.sensor.jpeg_masks = true;
+    cfg.force = true;
+    behave_synth::generate(&cfg, dir.path()).unwrap();
+    for k in 0..4 {
+        assert!(f(&format!("k{k}.person_mask.jpg")).exists());
+        assert!(f(&format!("k{k}.obj_rend_mask.jpg")).exists());
+        assert!(!f(&format!("k{k}.person_mask.png")).exists());
+        assert!(!f(&format!("k{k}.obj_rend_mask.png")).exists());
+    }
+    let jpg = image::open(f("k1.person_mask.jpg")).unwrap().to_luma8();
+    assert!(jpg.pixels().any(|p| p.0[0] != 0 && p.0[0] != 255), "JPEG masks have soft edges");
+    // Thresholded, the JPEG mask is the same mask up to a few edge pixels.
+    let jpg_mask = frame.person_mask(1).unwrap();
+    let differ = png_mask.data.iter().zip(&jpg_mask.data).filter(|(a, b)| a != b).count();
+    assert!(differ * 100 <= png_mask.count(), "{differ} of {} pixels differ", png_mask.count());
+    // Resuming with the JPEG setting finds the frame complete.
+    cfg.force = false;
+    assert_eq!(behave_synth::generate(&cfg, dir.path()).unwrap().frames_skipped, 1);
 }
 
 #[test]
