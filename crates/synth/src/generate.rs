@@ -2,6 +2,7 @@
 //! writes BEHAVE's layout with the data crate's writers (atomic, resumable, deterministic).
 
 use crate::error::{Result, SynthError};
+use crate::landmarks::{LandmarkPoints, Landmarks};
 use crate::motion::{MOTION_FPS, MotionFrame, actions_for, behaviour, simulate, subject_betas};
 use crate::objects::{self, ObjectModel, template_centre};
 use crate::render::{
@@ -386,6 +387,7 @@ fn sequence(
         rays,
         room: Drawable::new(&room_mesh, &room_colours),
         body_colours: body_face_colours(&body.faces, body.part_labels.as_deref()),
+        landmarks: Landmarks::new(&body, &betas),
         obj_colours: object_face_colours(model),
     };
     let files = frame_files(&folder, cfg.sensor.jpeg_masks);
@@ -429,6 +431,7 @@ struct SeqScene<'a> {
     room: Drawable<'a>,
     body_colours: Vec<[u8; 3]>,
     obj_colours: Vec<[u8; 3]>,
+    landmarks: Landmarks,
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SynthError + '_ {
@@ -472,12 +475,13 @@ fn frame(
         Drawable::new(&obj_mesh, &sc.obj_colours),
     ];
     let kp3 = behave_body::keypoints::keypoints(body, &posed);
+    let lm = sc.landmarks.points(&posed);
     clock.stop(Stage::Pose, t);
     // The four views and the contact annotation are independent: run them side by side.
     let (views, contacts) = rayon::join(
         || -> Result<()> {
             sc.rig.cameras.par_iter().enumerate().try_for_each(|(k, cam)| {
-                view(cfg, fp, si, fi, k as u32, cam, sc.rays, &draw, &kp3, clock, &batch)
+                view(cfg, fp, si, fi, k as u32, cam, sc.rays, &draw, (&kp3, &lm), clock, &batch)
             })
         },
         || -> Result<()> {
@@ -529,7 +533,7 @@ fn view(
     cam: &behave_geom::Camera,
     rays: &PixelRays,
     draw: &[Drawable; 3],
-    kp3: &[Option<[f64; 3]>],
+    (kp3, lm): (&[Option<[f64; 3]>], &LandmarkPoints),
     clock: &StageClock,
     batch: &Batch,
 ) -> Result<()> {
@@ -546,7 +550,7 @@ fn view(
     let full = v.object_only.mask(OBJECT);
     clock.stop(Stage::Sensor, t);
     let t = clock.start();
-    let kp = crate::keypoints::detect(kp3, cam, &v.scene, &cfg.sensor, &mut rng);
+    let kp = crate::keypoints::detect(kp3, lm, cam, &v.scene, &cfg.sensor, &mut rng);
     clock.stop(Stage::Keypoints, t);
     let t = clock.start();
     let jpeg = cfg.sensor.jpeg_masks;

@@ -1,7 +1,26 @@
-//! Simulated OpenPose BODY_25 detections: ground-truth keypoints projected into each camera with
-//! pixel noise, confidence lowered under occlusion (depth test against the scene render) and
-//! occasional left/right swaps.
+//! Simulated OpenPose detections (`k{k}.color.json`): BODY_25, the 70 face and 2 × 21 hand
+//! keypoints, projected from ground-truth points on the posed body (BODY_25 keypoints from
+//! [`behave_body::keypoints`], face and hands from [`crate::landmarks`]) with pixel noise,
+//! confidence lowered under occlusion (depth test against the scene render) and occasional
+//! left/right swaps.
+//!
+//! Per point: outside the image or behind the camera → `[0, 0, 0]` (OpenPose's miss); else
+//! Gaussian pixel noise of σ = [`SensorOptions::keypoint_sigma`] and a confidence drawn from a
+//! *visible* or an *occluded* range, visible meaning the render's depth at the pixel is not more
+//! than a tolerance in front of the point (4 cm for body joints, which lie inside the body; 2 cm
+//! for face points, on the skin; 3 cm for hand points, inside the fingers):
+//!
+//! | part | visible | occluded | not detected |
+//! |---|---|---|---|
+//! | body | 0.75–0.95 | 0.15–0.45 | – |
+//! | face | 0.60–0.90 | 0.05–0.30 | fewer than 30 % of its points visible (face turned away) |
+//! | hand | 0.50–0.85 | 0.05–0.25 | wrist outside the image or fewer than 20 % of its points visible |
+//!
+//! An undetected face or hand is all zeros, as OpenPose writes it. A left/right swap (probability
+//! [`SensorOptions::keypoint_swap`] per view) exchanges the BODY_25 left/right pairs and the two
+//! hands (OpenPose places the hand boxes from the body's wrists), not the face.
 
+use crate::landmarks::LandmarkPoints;
 use crate::sensor::SensorOptions;
 use behave_data::openpose::OpenPose;
 use behave_geom::Camera;
@@ -26,22 +45,33 @@ pub const LR_PAIRS: [(usize, usize); 11] = [
     (21, 24),
 ];
 
-/// Detections of one camera from world keypoints `kp` (metres; `None` = not defined).
-///
-/// Visible keypoints (the render's depth at the pixel is not more than 4 cm in front of the
-/// keypoint) get confidence 0.75–0.95; occluded ones 0.15–0.45; keypoints outside the image or
-/// behind the camera are `[0, 0, 0]` like OpenPose's misses.
-pub fn detect(
-    kp: &[Option<[f64; 3]>],
+/// How one group of keypoints is detected.
+struct Part {
+    /// Depth tolerance of the visibility test, metres.
+    tol: f64,
+    visible: std::ops::Range<f64>,
+    occluded: std::ops::Range<f64>,
+}
+
+const BODY: Part = Part { tol: 0.04, visible: 0.75..0.95, occluded: 0.15..0.45 };
+const FACE: Part = Part { tol: 0.02, visible: 0.60..0.90, occluded: 0.05..0.30 };
+const HAND: Part = Part { tol: 0.03, visible: 0.50..0.85, occluded: 0.05..0.25 };
+
+/// Projects `points` into `cam`; returns the detections and how many points were visible.
+fn project(
+    points: &[Option<[f64; 3]>],
+    n: usize,
+    part: &Part,
     cam: &Camera,
     scene: &RenderBuffers,
     opts: &SensorOptions,
     rng: &mut ChaCha8Rng,
-) -> OpenPose {
-    let mut out = OpenPose::empty();
+) -> (Vec<[f32; 3]>, usize) {
+    let mut out = vec![[0.0f32; 3]; n];
+    let mut seen_count = 0;
     let noise = Normal::new(0.0, opts.keypoint_sigma.max(1e-12)).ok();
     let (w, h) = (cam.intrinsics.width as f64, cam.intrinsics.height as f64);
-    for (i, p) in kp.iter().enumerate().take(out.body.len()) {
+    for (i, p) in points.iter().enumerate().take(n) {
         let Some(p) = p else { continue };
         let pw = Vector3::from(*p);
         let z = cam.world_to_cam(&pw).z;
@@ -50,24 +80,132 @@ pub fn detect(
             continue;
         }
         let idx = v.round() as usize * scene.width as usize + u.round() as usize;
-        let seen = scene.depth.get(idx).is_none_or(|&d| !d.is_finite() || d as f64 >= z - 0.04);
-        let conf: f64 =
-            if seen { rng.random_range(0.75..0.95) } else { rng.random_range(0.15..0.45) };
+        let seen = scene.depth.get(idx).is_none_or(|&d| !d.is_finite() || d as f64 >= z - part.tol);
+        seen_count += seen as usize;
+        let conf: f64 = if seen {
+            rng.random_range(part.visible.clone())
+        } else {
+            rng.random_range(part.occluded.clone())
+        };
         let (mut du, mut dv) = (0.0, 0.0);
-        if opts.keypoint_sigma > 0.0 {
-            if let Some(n) = &noise {
-                du = n.sample(rng);
-                dv = n.sample(rng);
-            }
+        if let (true, Some(n)) = (opts.keypoint_sigma > 0.0, &noise) {
+            du = n.sample(rng);
+            dv = n.sample(rng);
         }
         let uu = (u + du).clamp(0.0, w - 1.0);
         let vv = (v + dv).clamp(0.0, h - 1.0);
-        out.body[i] = [uu as f32, vv as f32, conf as f32];
+        out[i] = [uu as f32, vv as f32, conf as f32];
+    }
+    (out, seen_count)
+}
+
+/// Detections of one camera from world keypoints (metres; `None` = not defined): BODY_25 `kp`
+/// and the face and hand landmarks `lm` (see the module docs for the rules).
+pub fn detect(
+    kp: &[Option<[f64; 3]>],
+    lm: &LandmarkPoints,
+    cam: &Camera,
+    scene: &RenderBuffers,
+    opts: &SensorOptions,
+    rng: &mut ChaCha8Rng,
+) -> OpenPose {
+    let mut out = OpenPose::empty();
+    out.body = project(kp, out.body.len(), &BODY, cam, scene, opts, rng).0;
+    let (face, seen) = project(&lm.face, out.face.len(), &FACE, cam, scene, opts, rng);
+    let defined = lm.face.iter().filter(|p| p.is_some()).count();
+    if defined > 0 && seen * 10 >= defined * 3 {
+        out.face = face;
+    }
+    for (pts, slot) in [(&lm.left_hand, &mut out.left_hand), (&lm.right_hand, &mut out.right_hand)]
+    {
+        let (hand, seen) = project(pts, slot.len(), &HAND, cam, scene, opts, rng);
+        let defined = pts.iter().filter(|p| p.is_some()).count();
+        let wrist_in = hand.first().is_some_and(|w| w[2] > 0.0);
+        if defined > 0 && wrist_in && seen * 10 >= defined * 2 {
+            *slot = hand;
+        }
     }
     if opts.keypoint_swap > 0.0 && rng.random::<f64>() < opts.keypoint_swap {
         for (a, b) in LR_PAIRS {
             out.body.swap(a, b);
         }
+        std::mem::swap(&mut out.left_hand, &mut out.right_hand);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use behave_geom::{Intrinsics, Rigid};
+    use rand::SeedableRng;
+
+    fn camera() -> Camera {
+        Camera::new(Intrinsics::pinhole(100, 80, 100.0, 100.0, 49.5, 39.5), Rigid::identity())
+    }
+
+    fn points(n: usize, z: f64) -> Vec<Option<[f64; 3]>> {
+        (0..n)
+            .map(|i| Some([0.01 * (i % 7) as f64 - 0.03, 0.01 * (i / 7) as f64 - 0.05, z]))
+            .collect()
+    }
+
+    #[test]
+    fn visible_occluded_and_undetected_faces_and_hands() {
+        let cam = camera();
+        let opts =
+            SensorOptions { keypoint_sigma: 0.0, keypoint_swap: 0.0, ..SensorOptions::clean() };
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let empty = RenderBuffers::empty(100, 80);
+        let lm = LandmarkPoints {
+            face: points(70, 2.0),
+            left_hand: points(21, 2.0),
+            right_hand: vec![None; 21],
+        };
+        let op = detect(&vec![None; 25], &lm, &cam, &empty, &opts, &mut rng);
+        // Nothing in front: all visible, at the exact projection.
+        assert!(op.face.iter().all(|p| (0.6..0.9).contains(&p[2])));
+        let want = cam.project_world(&Vector3::new(-0.03, -0.05, 2.0)).unwrap();
+        assert!(
+            (op.face[0][0] as f64 - want[0]).abs() < 1e-4
+                && (op.face[0][1] as f64 - want[1]).abs() < 1e-4
+        );
+        assert!(op.left_hand.iter().all(|p| (0.5..0.85).contains(&p[2])));
+        assert!(op.right_hand.iter().all(|p| *p == [0.0; 3]), "undefined hand is undetected");
+        // A wall 10 cm in front: every face point occluded → the face is not detected at all;
+        // the body joints are still reported, with low confidence.
+        let mut wall = RenderBuffers::empty(100, 80);
+        wall.depth.iter_mut().for_each(|d| *d = 1.9);
+        let op = detect(&points(25, 2.0), &lm, &cam, &wall, &opts, &mut rng);
+        assert!(op.face.iter().chain(&op.left_hand).all(|p| *p == [0.0; 3]));
+        assert!(op.body.iter().all(|p| (0.15..0.45).contains(&p[2])));
+        // Within the tolerance (1 cm in front of the face points): visible.
+        wall.depth.iter_mut().for_each(|d| *d = 1.99);
+        let op = detect(&vec![None; 25], &lm, &cam, &wall, &opts, &mut rng);
+        assert!(op.face.iter().all(|p| p[2] >= 0.6));
+    }
+
+    #[test]
+    fn a_swap_exchanges_body_sides_and_hands() {
+        let cam = camera();
+        let opts =
+            SensorOptions { keypoint_sigma: 0.0, keypoint_swap: 1.0, ..SensorOptions::clean() };
+        let lm = LandmarkPoints {
+            face: vec![None; 70],
+            left_hand: points(21, 2.0),
+            right_hand: vec![None; 21],
+        };
+        let mut kp = vec![None; 25];
+        kp[2] = Some([0.05, 0.0, 2.0]);
+        let op = detect(
+            &kp,
+            &lm,
+            &cam,
+            &RenderBuffers::empty(100, 80),
+            &opts,
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert!(op.body[5][2] > 0.0 && op.body[2] == [0.0; 3]);
+        assert!(op.right_hand[0][2] > 0.0 && op.left_hand.iter().all(|p| *p == [0.0; 3]));
+    }
 }

@@ -10,7 +10,8 @@
 //! - [`motion`]: scripted 30 fps interactions (lift, carry, push/pull, sit, hold, hug, back,
 //!   play, typing, lean, free) with contacts reached by IK and penetration resolved;
 //! - [`render`] and [`sensor`]: per-camera colour, depth and masks with Kinect-like noise;
-//! - [`keypoints`]: simulated OpenPose BODY_25 detections;
+//! - [`keypoints`]: simulated OpenPose detections (BODY_25, face, hands);
+//! - [`landmarks`]: face and hand landmarks chosen on each subject's mesh;
 //! - [`jpeg`]: the fast, deterministic baseline JPEG encoder of the colour images and masks;
 //! - [`stages`]: per-stage timing of frame generation (for the benchmark);
 //! - [`writer`]: background I/O threads for the per-frame files (atomic, durable, ordered);
@@ -25,6 +26,7 @@ pub mod capsule;
 pub mod generate;
 pub mod jpeg;
 pub mod keypoints;
+pub mod landmarks;
 pub mod motion;
 pub mod render;
 pub mod rig;
