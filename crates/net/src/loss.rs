@@ -1,10 +1,12 @@
 //! Training losses (BEHAVE's `Trainer.compute_loss`, with clamped L1 distances).
 //!
 //! Per sample, summed over the N query points and averaged over the batch (as BEHAVE):
-//! - distances: `|clamp(pred, 0, δ) − clamp(gt, 0, δ)|` for human and object, weight 1. BEHAVE uses
-//!   an unclamped MSE; we clamp at `δ = NetConfig::distance_clamp` (0.2 m) like CHORE does (0.1 m),
-//!   because fitting only reads distances near the surfaces and far-field values would otherwise
-//!   dominate the loss, and L1 keeps the near-surface error in metres;
+//! - distances: L1 against targets clamped at `δ = NetConfig::distance_clamp` (0.2 m), see
+//!   [`clamped_l1`], for human and object, weight 1. BEHAVE uses an unclamped MSE; we clamp like
+//!   CHORE does (0.1 m), because fitting only reads distances near the surfaces and far-field values
+//!   would otherwise dominate the loss, and L1 keeps the near-surface error in metres. Clamping the
+//!   prediction too (CHORE's `|clamp(p) − clamp(g)|`) would leave a near-surface point predicted
+//!   beyond `δ` without gradient, which froze our object-distance head in a first training run;
 //! - parts: cross-entropy × 0.1;
 //! - correspondences: squared error × 10;
 //! - orientation: squared error of the 9 axis entries, averaged over points with `gt_object < 0.05`
@@ -72,6 +74,18 @@ pub struct LossValues {
     pub orientation: f32,
 }
 
+/// Per-point distance loss against targets clamped at `clamp` metres: `|p − g|` where `g < clamp`,
+/// and `max(clamp − p, 0)` where `g ≥ clamp` (any prediction at or beyond the clamp is right
+/// there). Unlike `|clamp(p) − clamp(g)|` it never loses its gradient: a near-surface point
+/// predicted far away is still pulled in.
+pub fn clamped_l1(p: Tensor<2>, g: Tensor<2>, clamp: f32) -> Tensor<2> {
+    let near = g.clone().lower_elem(clamp).float();
+    let far = near.clone().neg().add_scalar(1.0);
+    let near_term = p.clone().sub(g).abs().mul(near);
+    let far_term = burn::tensor::activation::relu(p.neg().add_scalar(clamp)).mul(far);
+    near_term.add(far_term)
+}
+
 /// The weighted total loss (a scalar tensor) and its per-term values.
 pub fn loss(
     out: &NetOutput,
@@ -81,8 +95,7 @@ pub fn loss(
 ) -> (Tensor<1>, LossValues) {
     let [b, _n] = out.dist_human.dims();
     let bf = b as f32;
-    let dist =
-        |p: Tensor<2>, g: Tensor<2>| p.clamp(0.0, clamp).sub(g.clamp(0.0, clamp)).abs().sum();
+    let dist = |p: Tensor<2>, g: Tensor<2>| clamped_l1(p, g, clamp).sum();
     let d = dist(out.dist_human.clone(), t.dist_human.clone())
         .add(dist(out.dist_object.clone(), t.dist_object.clone()))
         .div_scalar(bf)
@@ -111,4 +124,35 @@ pub fn loss(
         orientation: scalar(&orient),
     };
     (total, values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clamped_l1_values_and_gradients() {
+        let dev = Device::flex().autodiff();
+        // (prediction, target): near target predicted far away, both beyond the clamp, a far
+        // target predicted too close, an exact near prediction.
+        let p =
+            Tensor::<2>::from_data(TensorData::new(vec![0.6f32, 0.5, 0.05, 0.03], [1, 4]), &dev)
+                .require_grad();
+        let g =
+            Tensor::<2>::from_data(TensorData::new(vec![0.01f32, 0.9, 0.7, 0.03], [1, 4]), &dev);
+        let l = clamped_l1(p.clone(), g, 0.2);
+        let v: Vec<f32> = l.clone().into_data().convert::<f32>().try_to_vec::<f32>().unwrap();
+        let want = [0.59f32, 0.0, 0.15, 0.0];
+        for (a, b) in v.iter().zip(want) {
+            assert!((a - b).abs() < 1e-6, "{v:?}");
+        }
+        let grads = l.sum().backward();
+        let dp: Vec<f32> =
+            p.grad(&grads).unwrap().into_data().convert::<f32>().try_to_vec::<f32>().unwrap();
+        // d|p-g|/dp = +1 for the far-off near point (the old clamped loss gave 0 here), 0 beyond
+        // the clamp, -1 for the far target predicted too close.
+        assert_eq!(dp[0], 1.0, "{dp:?}");
+        assert_eq!(dp[1], 0.0, "{dp:?}");
+        assert_eq!(dp[2], -1.0, "{dp:?}");
+    }
 }
