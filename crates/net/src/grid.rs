@@ -8,6 +8,10 @@
 //! The corner indices are computed on the host (they carry no gradient); the interpolation weights
 //! are tensor expressions of the query positions, so gradients flow to both the features and the
 //! positions (the object fitting differentiates predicted distances with respect to points).
+//! Points outside any autodiff graph (training's query points) take a cheaper path with the same
+//! values and feature gradients: the weights as host constants, and grids of at most 64 points
+//! (the coarsest level) sampled as one product with the dense interpolation matrix. Inference
+//! without autodiff samples on the host ([`Volume`] is the host path's channel-last layout).
 
 use burn::prelude::*;
 
@@ -19,6 +23,91 @@ pub fn trilinear(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
     if !features.device().is_autodiff() {
         return trilinear_host(features, points);
     }
+    // Points in a graph (their own gradient or derived from one) need differentiable weights.
+    if !points.is_tracked() {
+        return trilinear_fixed_points(features, points);
+    }
+    trilinear_general(features, points)
+}
+
+/// Grids of at most this many points are sampled as a product with the dense interpolation
+/// matrix `[voxels, N]` when the points carry no gradient (training: BEHAVE's coarsest level).
+const DENSE_MAX_VOXELS: usize = 64;
+
+/// The autodiff path for points without gradient (training): the same weights as
+/// [`trilinear_general`], computed on the host as constants (bitwise the same values), and for
+/// small grids one matrix product instead of the corner gather.
+fn trilinear_fixed_points(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
+    use rayon::prelude::*;
+    let [b, c, sx, sy, sz] = features.dims();
+    let [pb, n, three] = points.dims();
+    assert_eq!(pb, b, "points and features must have the same batch size");
+    assert_eq!(three, 3, "points must be [B, N, 3]");
+    let device = features.device();
+    let host: Vec<f32> =
+        points.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default();
+    let sizes = [sx, sy, sz];
+    let vol = sx * sy * sz;
+    let corners: Vec<[(i64, f32); 8]> =
+        host.par_chunks_exact(3).map(|p| tensor_corners(p, sizes)).collect();
+    let flat_feat = features.reshape([b, c, vol]);
+    let mut out = Vec::with_capacity(b);
+    for bi in 0..b {
+        let f = flat_feat.clone().narrow(0, bi, 1).reshape([c, vol]);
+        let cs = &corners[bi * n..(bi + 1) * n];
+        if vol <= DENSE_MAX_VOXELS {
+            let mut s = vec![0f32; vol * n];
+            for (i, k) in cs.iter().enumerate() {
+                for &(v, w) in k {
+                    s[v as usize * n + i] += w;
+                }
+            }
+            let s = Tensor::<2>::from_data(TensorData::new(s, [vol, n]), &device);
+            out.push(f.matmul(s).reshape([1, c, n]));
+        } else {
+            let idx: Vec<i64> = cs.iter().flat_map(|k| k.map(|(v, _)| v)).collect();
+            let w: Vec<f32> = cs.iter().flat_map(|k| k.map(|(_, w)| w)).collect();
+            let idx = Tensor::<1, Int>::from_data(TensorData::new(idx, [n * 8]), &device);
+            let w = Tensor::<3>::from_data(TensorData::new(w, [1, n, 8]), &device);
+            let corners = f.select(1, idx).reshape([c, n, 8]);
+            out.push(corners.mul(w).sum_dim(2).reshape([1, c, n]));
+        }
+    }
+    Tensor::cat(out, 0)
+}
+
+/// The 8 (flat index, weight) pairs of [`trilinear_general`] for one point, with its exact
+/// arithmetic: corners from the host formula, fractions `(p + 1)·((R − 1)/2) − floor`, weight
+/// `(w_x · w_y) · w_z`; corners outside (and non-finite points) get index 0 and weight 0.
+fn tensor_corners(p: &[f32], sizes: [usize; 3]) -> [(i64, f32); 8] {
+    let mut lo = [0i64; 3];
+    let mut w = [[0f32; 2]; 3];
+    for a in 0..3 {
+        let g = (p[a] + 1.0) * 0.5 * (sizes[a] as f32 - 1.0);
+        if !g.is_finite() {
+            return [(0, 0.0); 8];
+        }
+        lo[a] = g.floor() as i64;
+        let frac = (p[a] + 1.0) * ((sizes[a] as f32 - 1.0) * 0.5) - lo[a] as f32;
+        if !frac.is_finite() {
+            return [(0, 0.0); 8];
+        }
+        w[a] = [-frac + 1.0, frac];
+    }
+    std::array::from_fn(|k| {
+        let off = [(k >> 2) & 1, (k >> 1) & 1, k & 1];
+        let idx: [i64; 3] = std::array::from_fn(|a| lo[a] + off[a] as i64);
+        if (0..3).all(|a| idx[a] >= 0 && idx[a] < sizes[a] as i64) {
+            let flat = (idx[0] * sizes[1] as i64 + idx[1]) * sizes[2] as i64 + idx[2];
+            (flat, w[0][off[0]] * w[1][off[1]] * w[2][off[2]])
+        } else {
+            (0, 0.0)
+        }
+    })
+}
+
+/// The autodiff path with differentiable weights (gradients to features and points).
+fn trilinear_general(features: Tensor<5>, points: Tensor<3>) -> Tensor<3> {
     let [b, c, sx, sy, sz] = features.dims();
     let [pb, n, three] = points.dims();
     assert_eq!(pb, b, "points and features must have the same batch size");
@@ -350,6 +439,70 @@ mod tests {
         let tensor = run(&Device::flex().autodiff());
         for (a, b) in host.iter().zip(&tensor) {
             assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn fixed_points_path_equals_general_path() {
+        // Training's path (points without gradient: host weights, dense product for small
+        // grids) against the general one: same values and feature gradients.
+        let device = Device::flex().autodiff();
+        for r in [[4usize, 4, 4], [5, 6, 7]] {
+            let (b, c, n) = (2usize, 3usize, 60usize);
+            let len = b * c * r[0] * r[1] * r[2];
+            let vals: Vec<f32> = (0..len).map(|i| ((i * 37 % 11) as f32 * 0.3).sin()).collect();
+            let mut pts: Vec<f32> =
+                (0..b * n * 3).map(|i| (i * 31 % 17) as f32 / 8.0 - 1.05).collect();
+            pts[7] = f32::NAN;
+            let run = |general: bool| -> (Vec<f32>, Vec<f32>) {
+                let f = Tensor::<5>::from_data(
+                    TensorData::new(vals.clone(), [b, c, r[0], r[1], r[2]]),
+                    &device,
+                )
+                .require_grad();
+                let q = Tensor::<3>::from_data(TensorData::new(pts.clone(), [b, n, 3]), &device);
+                let out =
+                    if general { trilinear_general(f.clone(), q) } else { trilinear(f.clone(), q) };
+                let w = Tensor::<3>::from_data(
+                    TensorData::new(
+                        (0..b * c * n).map(|i| (i % 7) as f32 - 3.0).collect(),
+                        [b, c, n],
+                    ),
+                    &device,
+                );
+                let grads = out.clone().mul(w).sum().backward();
+                let g = f
+                    .grad(&grads)
+                    .unwrap()
+                    .into_data()
+                    .convert::<f32>()
+                    .try_to_vec::<f32>()
+                    .unwrap();
+                (out.into_data().convert::<f32>().try_to_vec::<f32>().unwrap(), g)
+            };
+            let (fast, general) = (run(false), run(true));
+            for (x, y) in fast.0.iter().zip(&general.0).chain(fast.1.iter().zip(&general.1)) {
+                assert!((x - y).abs() <= 1e-6 * (1.0 + y.abs()), "{r:?}: {x} vs {y}");
+            }
+            assert!(general.1.iter().any(|g| g.abs() > 0.1), "gradients are not trivial");
+        }
+    }
+
+    #[test]
+    fn derived_points_keep_their_gradient() {
+        let device = Device::flex().autodiff();
+        let f = Tensor::<5>::from_data(
+            TensorData::new((0..27).map(|i| i as f32).collect(), [1, 1, 3, 3, 3]),
+            &device,
+        );
+        let p = Tensor::<3>::from_data(TensorData::new(vec![0.1f32, 0.2, 0.3], [1, 1, 3]), &device)
+            .require_grad();
+        let grads = trilinear(f, p.clone().add_scalar(0.0)).sum().backward();
+        let g: Vec<f32> =
+            p.grad(&grads).unwrap().into_data().convert::<f32>().try_to_vec::<f32>().unwrap();
+        // f = 9x + 3y + z in index units; index = (p + 1) · 1 per axis.
+        for (a, want) in [9.0f32, 3.0, 1.0].iter().enumerate() {
+            assert!((g[a] - want).abs() < 1e-4, "axis {a}: {} vs {want}", g[a]);
         }
     }
 

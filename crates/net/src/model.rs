@@ -59,12 +59,41 @@ impl Decoder {
     fn forward(&self, mut x: Tensor<3>) -> Tensor<3> {
         let last = self.layers.len() - 1;
         for (i, l) in self.layers.iter().enumerate() {
+            x = conv1x1(l, x);
+            if i < last {
+                x = relu(x);
+            }
+        }
+        x
+    }
+
+    /// [`Decoder::forward`] through burn's `Conv1d::forward` (the reference of the tests).
+    #[cfg(test)]
+    fn forward_conv(&self, mut x: Tensor<3>) -> Tensor<3> {
+        let last = self.layers.len() - 1;
+        for (i, l) in self.layers.iter().enumerate() {
             x = l.forward(x);
             if i < last {
                 x = relu(x);
             }
         }
         x
+    }
+}
+
+/// `Conv1d::forward` of a kernel-size-1 layer (stride 1, no padding) as a (grouped) matrix
+/// product: the same function with the same parameters, but with matmul's backward (`flex`
+/// differentiates a `Conv1d` by convolving over all points, several times slower).
+fn conv1x1(l: &Conv1d, x: Tensor<3>) -> Tensor<3> {
+    let [b, _, n] = x.dims();
+    let [cout, gin, k] = l.weight.dims();
+    debug_assert_eq!(k, 1, "1x1 convolutions only");
+    let g = l.groups;
+    let w = l.weight.val().reshape([1, g, cout / g, gin]);
+    let y = w.matmul(x.reshape([b, g, gin, n])).reshape([b, cout, n]);
+    match &l.bias {
+        Some(bias) => y.add(bias.val().reshape([1, cout, 1])),
+        None => y,
     }
 }
 
@@ -340,4 +369,48 @@ impl HoiNet {
 
 fn host_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().convert::<f32>().try_to_vec::<f32>().expect("float tensor")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The matmul decoders compute Conv1d's function and gradients (parameters and input).
+    #[test]
+    fn decoder_matmul_equals_conv1d_values_and_gradients() {
+        let device = Device::flex().autodiff();
+        let config = NetConfig::tiny();
+        let net = HoiNet::new(&config, &device);
+        let (b, f, n) = (2, config.feature_dim(), 37);
+        let vals = |len: usize, k: usize| -> Vec<f32> {
+            (0..len).map(|i| ((i * k % 101) as f32 / 50.0 - 1.0) * 0.7).collect()
+        };
+        for dec in [&net.distance, &net.parts, &net.correspondence, &net.orientation] {
+            let run = |conv: bool| {
+                let x =
+                    Tensor::<3>::from_data(TensorData::new(vals(b * f * n, 7), [b, f, n]), &device)
+                        .require_grad();
+                let y = if conv { dec.forward_conv(x.clone()) } else { dec.forward(x.clone()) };
+                let [_, c, _] = y.dims();
+                let r = Tensor::<3>::from_data(
+                    TensorData::new(vals(b * c * n, 13), [b, c, n]),
+                    &device,
+                );
+                let grads = y.clone().mul(r).sum().backward();
+                let mut out = vec![host_vec(y), host_vec(x.grad(&grads).unwrap())];
+                for l in &dec.layers {
+                    out.push(host_vec(l.weight.grad(&grads).unwrap()));
+                    out.push(host_vec(l.bias.as_ref().unwrap().grad(&grads).unwrap()));
+                }
+                out
+            };
+            let (conv, matmul) = (run(true), run(false));
+            for (k, (a, e)) in matmul.iter().zip(&conv).enumerate() {
+                assert_eq!(a.len(), e.len());
+                for (x, y) in a.iter().zip(e) {
+                    assert!((x - y).abs() <= 1e-5 * (1.0 + y.abs()), "tensor {k}: {x} vs {y}");
+                }
+            }
+        }
+    }
 }

@@ -93,3 +93,12 @@ fn host_path_equals_tensor_path_tiny() {
 fn host_path_equals_tensor_path_lite() {
     check(NetConfig::lite(), 5);
 }
+
+#[test]
+fn host_path_equals_tensor_path_shipped_weights() {
+    let predictor = behave_net::shipped::predictor().unwrap();
+    let (human, object, query) = clouds(9);
+    let input = predictor.input(&human, &object).unwrap();
+    let fast = predictor.predict(&input, &query);
+    assert_close(&fast, &predictor.predict_reference(&input, &query), 1e-5);
+}
