@@ -1,4 +1,5 @@
-//! Network benchmarks: `lite` inference for one frame with 30k queries, and one training step
+//! Network benchmarks: `lite` inference for one frame with 30k queries (the host path, its
+//! encoder alone, distances only, and the tensor path it replaces), and one training step
 //! (forward + backward + Adam) for `lite` and `paper`. `cargo bench -p behave-net --bench net`
 //! (set `BEHAVE_BENCH_PAPER=0` to skip the slow `paper` step).
 
@@ -48,10 +49,23 @@ fn main() {
     let net = HoiNet::new(&lite, &device);
     let predictor = Predictor::new(&net, lite.clone());
     let input = NetInput::new(&s.human_cloud, &s.object_cloud, lite.resolution).unwrap();
-    let t = median_secs(3, || {
+    let t = median_secs(5, || {
         std::hint::black_box(predictor.predict(&input, &s.points));
     });
     println!("lite inference, 1 frame, 30k queries: median {:.3} s", t);
+    let t = median_secs(5, || {
+        std::hint::black_box(predictor.encode(&input));
+    });
+    println!("  of which the encoder (once per frame): median {:.3} s", t);
+    let enc = predictor.encode(&input);
+    let t = median_secs(5, || {
+        std::hint::black_box(predictor.predict_distances_encoded(&enc, &s.points));
+    });
+    println!("lite distances only, 30k queries on an encoded frame: median {:.3} s", t);
+    let t = median_secs(1, || {
+        std::hint::black_box(predictor.predict_reference(&input, &s.points));
+    });
+    println!("lite tensor path (reference), 1 frame, 30k queries: median {:.3} s", t);
     let mut configs = vec![lite];
     if std::env::var("BEHAVE_BENCH_PAPER").map(|v| v != "0").unwrap_or(true) {
         configs.push(NetConfig::paper());

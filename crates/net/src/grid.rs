@@ -11,7 +11,7 @@
 //! Points outside any autodiff graph (training's query points) take a cheaper path with the same
 //! values and feature gradients: the weights as host constants, and grids of at most 64 points
 //! (the coarsest level) sampled as one product with the dense interpolation matrix. Inference
-//! without autodiff samples on the host ([`Volume`] is the host path's channel-last layout).
+//! without autodiff samples on the host (`Volume` is the host path's channel-last layout).
 
 use burn::prelude::*;
 
