@@ -3,7 +3,7 @@
 //! (forward + backward + Adam) for `lite` and `paper`. `cargo bench -p behave-net --bench net`
 //! (set `BEHAVE_BENCH_PAPER=0` to skip the slow `paper` step).
 
-use behave_geom::timing::median_secs;
+use behave_geom::timing::cpu_secs;
 use behave_net::batch::make_batch;
 use behave_net::loss::{LossWeights, loss};
 use behave_net::{HoiNet, NetConfig, NetInput, Predictor, TrainingSample};
@@ -42,6 +42,30 @@ fn synthetic_sample(n: usize) -> TrainingSample {
     }
 }
 
+/// After one warm-up run, the medians over `iters` runs of the wall time and of the process CPU
+/// time (all threads), seconds. On a shared machine the CPU time shows the work done, the wall
+/// time also the share of the cores this process got.
+fn median_wall_cpu(iters: usize, mut f: impl FnMut()) -> (f64, f64) {
+    f();
+    let (mut wall, mut cpu): (Vec<f64>, Vec<f64>) = (0..iters.max(1))
+        .map(|_| {
+            let (t, c) = (std::time::Instant::now(), cpu_secs());
+            f();
+            (t.elapsed().as_secs_f64(), cpu_secs() - c)
+        })
+        .unzip();
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    };
+    (median(&mut wall), median(&mut cpu))
+}
+
+fn report(what: &str, (wall, cpu): (f64, f64)) {
+    println!("{what:<56} median {wall:7.3} s wall, {cpu:7.3} s CPU");
+}
+
 fn main() {
     let s = synthetic_sample(30_000);
     let lite = NetConfig::lite();
@@ -49,23 +73,23 @@ fn main() {
     let net = HoiNet::new(&lite, &device);
     let predictor = Predictor::new(&net, lite.clone());
     let input = NetInput::new(&s.human_cloud, &s.object_cloud, lite.resolution).unwrap();
-    let t = median_secs(5, || {
+    let t = median_wall_cpu(5, || {
         std::hint::black_box(predictor.predict(&input, &s.points));
     });
-    println!("lite inference, 1 frame, 30k queries: median {:.3} s", t);
-    let t = median_secs(5, || {
+    report("lite inference, 1 frame, 30k queries", t);
+    let t = median_wall_cpu(5, || {
         std::hint::black_box(predictor.encode(&input));
     });
-    println!("  of which the encoder (once per frame): median {:.3} s", t);
+    report("  of which the encoder (once per frame)", t);
     let enc = predictor.encode(&input);
-    let t = median_secs(5, || {
+    let t = median_wall_cpu(5, || {
         std::hint::black_box(predictor.predict_distances_encoded(&enc, &s.points));
     });
-    println!("lite distances only, 30k queries on an encoded frame: median {:.3} s", t);
-    let t = median_secs(1, || {
+    report("lite distances only, 30k queries on an encoded frame", t);
+    let t = median_wall_cpu(1, || {
         std::hint::black_box(predictor.predict_reference(&input, &s.points));
     });
-    println!("lite tensor path (reference), 1 frame, 30k queries: median {:.3} s", t);
+    report("lite tensor path (reference), 1 frame, 30k queries", t);
     let mut configs = vec![lite];
     if std::env::var("BEHAVE_BENCH_PAPER").map(|v| v != "0").unwrap_or(true) {
         configs.push(NetConfig::paper());
@@ -83,7 +107,7 @@ fn main() {
             net = optim.step(1e-3, net.clone(), grads);
         };
         let iters = if cfg.name == "paper" { 1 } else { 3 };
-        let t = median_secs(iters, &mut step);
-        println!("{} training step (batch 1, 20k points): median {:.2} s", cfg.name, t);
+        let t = median_wall_cpu(iters, &mut step);
+        report(&format!("{} training step (batch 1, 20k points)", cfg.name), t);
     }
 }

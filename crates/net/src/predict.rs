@@ -121,6 +121,11 @@ impl Predictor {
     /// Runs the encoder on a frame (the expensive, per-frame part of a prediction); query it
     /// with [`Predictor::predict_encoded`] or [`Predictor::predict_distances_encoded`].
     pub fn encode(&self, input: &NetInput) -> Encoding {
+        self.encode_folding(input, FOLD_MAX_POINTS)
+    }
+
+    /// [`Predictor::encode`], folding the levels of at most `fold_max` grid points.
+    fn encode_folding(&self, input: &NetInput, fold_max: usize) -> Encoding {
         let r = input.voxels.res;
         let mut vol = Volume::zeros([r; 3], 2);
         for ch in 0..2 {
@@ -134,7 +139,7 @@ impl Predictor {
         let mut levels = self.encoder.encode(vol);
         let direct = levels
             .iter()
-            .position(|l| l.dims.iter().product::<usize>() <= FOLD_MAX_POINTS)
+            .position(|l| l.dims.iter().product::<usize>() <= fold_max)
             .unwrap_or(levels.len());
         let folded = levels.split_off(direct);
         let folded =
@@ -275,6 +280,16 @@ mod tests {
         let query: Vec<[f32; 3]> =
             cloud.iter().map(|p| [p[0] * 1.3, p[1] + 0.05, p[2] - 0.1]).collect();
         let (a, b) = (plain.predict(&input, &query), simd.predict(&input, &query));
+        // Without folding (every level sampled; also the path of grids too large to fold).
+        let unfolded = simd.predict_encoded(&simd.encode_folding(&input, 0), &query);
+        for (x, y) in unfolded
+            .dist_object
+            .iter()
+            .zip(&b.dist_object)
+            .chain(unfolded.part_probs.iter().zip(&b.part_probs))
+        {
+            assert!((x - y).abs() < 1e-5 * (1.0 + y.abs()), "unfolded {x} vs {y}");
+        }
         let pairs =
             a.dist_human.iter().zip(&b.dist_human).chain(a.part_probs.iter().zip(&b.part_probs));
         for (x, y) in

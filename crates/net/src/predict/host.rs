@@ -365,11 +365,12 @@ fn add_folded_generic<const FMA: bool>(args: FoldArgs) {
     let offsets: Vec<[usize; 8]> = folded.iter().map(|v| v.corner_offsets()).collect();
     // Per point, the (offset into the folded data, weight) of every corner sample, by level.
     let mut terms: Vec<Vec<(usize, f32)>> = (0..nf).map(|_| Vec::with_capacity(7 * 8)).collect();
-    for (row, cs) in x.chunks_exact_mut(width).zip(corners.chunks_exact(7 * nf.max(1))) {
+    if nf == 0 {
+        x.chunks_exact_mut(width).for_each(|row| row.copy_from_slice(bias));
+        return;
+    }
+    for (row, cs) in x.chunks_exact_mut(width).zip(corners.chunks_exact(7 * nf)) {
         row.copy_from_slice(bias);
-        if nf == 0 {
-            continue;
-        }
         terms.iter_mut().for_each(Vec::clear);
         for (t, c) in cs.iter().enumerate() {
             let (d, l) = (t / nf, t % nf);
