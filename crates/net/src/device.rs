@@ -19,7 +19,8 @@ pub fn by_name(name: &str) -> Result<Device> {
         "wgpu" | "gpu" => Ok(Device::wgpu(Default::default())),
         #[cfg(not(feature = "wgpu"))]
         "wgpu" | "gpu" => Err(NetError::Data(
-            "this build has no GPU backend: rebuild with `cargo build --release --features wgpu`".into(),
+            "this build has no GPU backend: rebuild with `cargo build --release --features wgpu`"
+                .into(),
         )),
         other => Err(NetError::Data(format!(
             "unknown device `{other}` (available: {})",
