@@ -6,7 +6,7 @@ use crate::landmarks::{LandmarkPoints, Landmarks};
 use crate::motion::{MOTION_FPS, MotionFrame, actions_for, behaviour, simulate, subject_betas};
 use crate::objects::{self, ObjectModel, template_centre};
 use crate::render::{
-    Drawable, OBJECT, PERSON, PixelRays, ROOM_COLOURS, ViewBuffers, body_face_colours,
+    Drawable, OBJECT, PERSON, PixelRays, ROOM_COLOURS, RoomView, ViewBuffers, body_face_colours,
     object_face_colours, room,
 };
 use crate::rig::Rig;
@@ -385,7 +385,10 @@ fn sequence(
         folder: &folder,
         rig: &rig,
         rays,
-        room: Drawable::new(&room_mesh, &room_colours),
+        rooms: {
+            let room = Drawable::new(&room_mesh, &room_colours);
+            rig.cameras.iter().map(|c| RoomView::new(&room, c, rays)).collect()
+        },
         body_colours: body_face_colours(&body.faces, body.part_labels.as_deref()),
         landmarks: Landmarks::new(&body, &betas),
         obj_colours: object_face_colours(model),
@@ -428,7 +431,8 @@ struct SeqScene<'a> {
     folder: &'a str,
     rig: &'a Rig,
     rays: &'a PixelRays,
-    room: Drawable<'a>,
+    /// The room as each camera sees it.
+    rooms: Vec<RoomView>,
     body_colours: Vec<[u8; 3]>,
     obj_colours: Vec<[u8; 3]>,
     landmarks: Landmarks,
@@ -469,11 +473,8 @@ fn frame(
     let posed = body.forward(&m.params).map_err(data_err)?;
     let body_mesh = body.mesh(&posed);
     let obj_mesh = sc.model.simplified.mesh.transformed(&m.object);
-    let draw = [
-        sc.room.reborrow(),
-        Drawable::new(&body_mesh, &sc.body_colours),
-        Drawable::new(&obj_mesh, &sc.obj_colours),
-    ];
+    let draw =
+        [Drawable::new(&body_mesh, &sc.body_colours), Drawable::new(&obj_mesh, &sc.obj_colours)];
     let kp3 = behave_body::keypoints::keypoints(body, &posed);
     let lm = sc.landmarks.points(&posed);
     clock.stop(Stage::Pose, t);
@@ -481,7 +482,19 @@ fn frame(
     let (views, contacts) = rayon::join(
         || -> Result<()> {
             sc.rig.cameras.par_iter().enumerate().try_for_each(|(k, cam)| {
-                view(cfg, fp, si, fi, k as u32, cam, sc.rays, &draw, (&kp3, &lm), clock, &batch)
+                view(
+                    cfg,
+                    fp,
+                    si,
+                    fi,
+                    k as u32,
+                    cam,
+                    (&sc.rooms[k], sc.rays),
+                    &draw,
+                    (&kp3, &lm),
+                    clock,
+                    &batch,
+                )
             })
         },
         || -> Result<()> {
@@ -531,8 +544,8 @@ fn view(
     fi: usize,
     k: u32,
     cam: &behave_geom::Camera,
-    rays: &PixelRays,
-    draw: &[Drawable; 3],
+    (room, rays): (&RoomView, &PixelRays),
+    draw: &[Drawable; 2],
     (kp3, lm): (&[Option<[f64; 3]>], &LandmarkPoints),
     clock: &StageClock,
     batch: &Batch,
@@ -541,7 +554,7 @@ fn view(
     let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, si, fi, k as usize));
     let t = clock.start();
     let mut v = ViewBuffers::take();
-    v.render(draw, cam, rays);
+    v.render(room, &draw[0], &draw[1], cam, rays);
     clock.stop(Stage::Render, t);
     let t = clock.start();
     let depth = depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);

@@ -4,18 +4,18 @@
 //! Instance ids: [`ROOM`], [`PERSON`], [`OBJECT`]. Colours: one per body part (BEHAVE's 14
 //! labels), one per object part (the recipe's colours), a grey floor and beige walls.
 //!
-//! One camera costs two raster passes: the whole scene once (depth, instance id and face id
-//! per pixel; no barycentrics), from which the shaded colour, the viewing cosine, the person
-//! mask and the occluded object mask all follow, and the object's triangles alone for the
+//! One camera costs two raster passes per frame: the person and the object drawn over a copy of
+//! the room's render ([`RoomView`], made once per sequence) give depth, instance id and face id
+//! per pixel (no barycentrics), from which the shaded colour, the viewing cosine, the person
+//! mask and the occluded object mask all follow; the object's triangles alone give the
 //! un-occluded object mask. Shading needs no surface point: the per-pixel unit ray
 //! ([`PixelRays`], from the undistorted ray table) dotted with the face normal rotated into the
 //! camera frame gives the viewing cosine directly.
 
 use crate::objects::ObjectModel;
-use behave_geom::raster::{RenderBuffers, render_ids_into};
+use behave_geom::raster::{RenderBuffers, render_ids_into, render_ids_over};
 use behave_geom::{Camera, RayTable, Rigid, TriMesh};
 use nalgebra::Vector3;
-use std::borrow::Cow;
 use std::sync::Mutex;
 
 /// Instance id of the room.
@@ -92,23 +92,13 @@ pub struct Drawable<'a> {
     /// RGB per face.
     pub face_colour: &'a [[u8; 3]],
     /// Unit normal per face (world frame).
-    pub normals: Cow<'a, [[f32; 3]]>,
+    pub normals: Vec<[f32; 3]>,
 }
 
 impl<'a> Drawable<'a> {
     /// Prepares `mesh` with a colour per face (`face_colour.len()` = number of faces).
     pub fn new(mesh: &'a TriMesh, face_colour: &'a [[u8; 3]]) -> Self {
-        Drawable { mesh, face_colour, normals: Cow::Owned(mesh.face_normals()) }
-    }
-
-    /// The same drawable, borrowing (not copying) this one's normals: for static geometry
-    /// (the room) prepared once per sequence.
-    pub fn reborrow(&self) -> Drawable<'_> {
-        Drawable {
-            mesh: self.mesh,
-            face_colour: self.face_colour,
-            normals: Cow::Borrowed(&self.normals),
-        }
+        Drawable { mesh, face_colour, normals: mesh.face_normals() }
     }
 }
 
@@ -161,6 +151,75 @@ impl PixelRays {
     }
 }
 
+/// The static room seen by one camera, rendered and shaded once per sequence: every frame's
+/// view starts from a copy of it and draws only the person and the object (bit-identical to
+/// rendering the whole scene each time; see [`behave_geom::raster::render_ids_over`]).
+#[derive(Debug, Clone)]
+pub struct RoomView {
+    scene: RenderBuffers,
+    rgb: Vec<u8>,
+    cos_view: Vec<f32>,
+}
+
+impl RoomView {
+    /// Renders and shades `room` (instance [`ROOM`]) through `cam`.
+    pub fn new(room: &Drawable, cam: &Camera, rays: &PixelRays) -> RoomView {
+        let mut scene = RenderBuffers::empty(0, 0);
+        render_ids_over(&[(room.mesh, ROOM)], cam, &mut scene);
+        let n = scene.depth.len();
+        let (mut rgb, mut cos_view) = (vec![0u8; 3 * n], vec![0f32; n]);
+        let normals = camera_normals(&room.normals, cam);
+        shade(&scene, &[(ROOM, &normals, room.face_colour)], rays, &mut rgb, &mut cos_view);
+        RoomView { scene, rgb, cos_view }
+    }
+}
+
+/// Face normals rotated into the camera frame: `n_c = Rᵀ n_w`.
+fn camera_normals(normals: &[[f32; 3]], cam: &Camera) -> Vec<[f32; 3]> {
+    let r = cam.cam_to_world.r.cast::<f32>();
+    normals
+        .iter()
+        .map(|n| {
+            let c = r.tr_mul(&Vector3::new(n[0], n[1], n[2]));
+            [c.x, c.y, c.z]
+        })
+        .collect()
+}
+
+/// What [`shade`] needs of one drawable: instance id, camera-frame face normals, face colours.
+type ShadePart<'a> = (u32, &'a [[f32; 3]], &'a [[u8; 3]]);
+
+/// Lambert shading with the light at the camera for the pixels whose instance is one of
+/// `parts` (instance, camera-frame face normals, face colours): colour × (0.35 + 0.65 |cos|),
+/// where cos is between the face normal and the pixel's viewing ray.
+fn shade(
+    scene: &RenderBuffers,
+    parts: &[ShadePart],
+    rays: &PixelRays,
+    rgb: &mut [u8],
+    cos_view: &mut [f32],
+) {
+    let pixels = scene.instance.iter().zip(&scene.face).zip(&rays.dirs);
+    for (i, ((&inst, &f), ray)) in pixels.enumerate() {
+        let Some((_, normals, colours)) = parts.iter().find(|p| p.0 == inst) else { continue };
+        let (Some(nrm), Some(base)) = (normals.get(f as usize), colours.get(f as usize)) else {
+            continue;
+        };
+        let c = (ray[0] * nrm[0] + ray[1] * nrm[1] + ray[2] * nrm[2]).abs().min(1.0);
+        cos_view[i] = c;
+        let shade = 0.35 + 0.65 * c;
+        for (o, &b) in rgb[3 * i..3 * i + 3].iter_mut().zip(base) {
+            *o = (f32::from(b) * shade + 0.5) as u8;
+        }
+    }
+}
+
+/// `dst = src`, reusing `dst`'s allocation.
+fn copy<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
+    dst.clear();
+    dst.extend_from_slice(src);
+}
+
 /// Everything rendered for one camera. Reusable: [`ViewBuffers::take`] hands out a pooled one
 /// and [`ViewBuffers::give_back`] returns it, so full-resolution buffers are not re-allocated
 /// (and page-faulted) for every view.
@@ -174,8 +233,6 @@ pub struct ViewBuffers {
     pub rgb: Vec<u8>,
     /// |cos| of the angle between the face normal and the viewing ray per pixel (0 where empty).
     pub cos_view: Vec<f32>,
-    /// Face normals of each drawable in the camera frame (scratch).
-    normals_cam: [Vec<[f32; 3]>; 3],
 }
 
 static POOL: Mutex<Vec<ViewBuffers>> = Mutex::new(Vec::new());
@@ -188,7 +245,6 @@ impl ViewBuffers {
             object_only: RenderBuffers::empty(0, 0),
             rgb: Vec::new(),
             cos_view: Vec::new(),
-            normals_cam: Default::default(),
         })
     }
 
@@ -202,42 +258,27 @@ impl ViewBuffers {
         }
     }
 
-    /// Renders the room, body and object (`draw[0..3]`, in instance order) through `cam`.
-    /// `rays` are the unit pixel rays of `cam`'s intrinsics.
-    pub fn render(&mut self, draw: &[Drawable; 3], cam: &Camera, rays: &PixelRays) {
-        let scene_list: Vec<(&TriMesh, u32)> =
-            draw.iter().enumerate().map(|(i, d)| (d.mesh, i as u32)).collect();
-        render_ids_into(&scene_list, cam, &mut self.scene);
-        render_ids_into(&[(draw[2].mesh, OBJECT)], cam, &mut self.object_only);
-        // World normals → camera frame: n_c = Rᵀ n_w.
-        let r = cam.cam_to_world.r.cast::<f32>();
-        for (d, out) in draw.iter().zip(self.normals_cam.iter_mut()) {
-            out.clear();
-            out.extend(d.normals.iter().map(|n| {
-                let c = r.tr_mul(&Vector3::new(n[0], n[1], n[2]));
-                [c.x, c.y, c.z]
-            }));
-        }
-        let n = self.scene.depth.len();
-        self.rgb.clear();
-        self.rgb.resize(3 * n, 0);
-        self.cos_view.clear();
-        self.cos_view.resize(n, 0.0);
-        for i in 0..n {
-            let inst = self.scene.instance[i];
-            if inst as usize >= draw.len() {
-                continue;
-            }
-            let f = self.scene.face[i] as usize;
-            let nrm = self.normals_cam[inst as usize][f];
-            let ray = rays.dirs.get(i).copied().unwrap_or([0.0; 3]);
-            let c = (ray[0] * nrm[0] + ray[1] * nrm[1] + ray[2] * nrm[2]).abs().min(1.0);
-            self.cos_view[i] = c;
-            let base = draw[inst as usize].face_colour[f];
-            let shade = 0.35 + 0.65 * c;
-            for (o, &b) in self.rgb[3 * i..3 * i + 3].iter_mut().zip(&base) {
-                *o = (f32::from(b) * shade + 0.5) as u8;
-            }
-        }
+    /// Renders the person and the object (instances [`PERSON`], [`OBJECT`]) over `cam`'s
+    /// room view. `rays` are the unit pixel rays of `cam`'s intrinsics.
+    pub fn render(
+        &mut self,
+        room: &RoomView,
+        person: &Drawable,
+        object: &Drawable,
+        cam: &Camera,
+        rays: &PixelRays,
+    ) {
+        copy(&mut self.scene.depth, &room.scene.depth);
+        copy(&mut self.scene.instance, &room.scene.instance);
+        copy(&mut self.scene.face, &room.scene.face);
+        self.scene.bary.clear();
+        (self.scene.width, self.scene.height) = (room.scene.width, room.scene.height);
+        copy(&mut self.rgb, &room.rgb);
+        copy(&mut self.cos_view, &room.cos_view);
+        render_ids_over(&[(person.mesh, PERSON), (object.mesh, OBJECT)], cam, &mut self.scene);
+        render_ids_into(&[(object.mesh, OBJECT)], cam, &mut self.object_only);
+        let (pn, on) = (camera_normals(&person.normals, cam), camera_normals(&object.normals, cam));
+        let parts = [(PERSON, &pn[..], person.face_colour), (OBJECT, &on[..], object.face_colour)];
+        shade(&self.scene, &parts, rays, &mut self.rgb, &mut self.cos_view);
     }
 }

@@ -137,23 +137,43 @@ pub fn render(scene: &[(&TriMesh, u32)], camera: &Camera) -> RenderBuffers {
 /// image and cleared first). Saves the page faults of fresh full-resolution buffers when
 /// rendering many frames.
 pub fn render_into(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderBuffers) {
-    render_impl::<true>(scene, camera, out);
+    render_impl::<true>(scene, camera, out, true);
 }
 
 /// [`render_into`] without barycentrics: fills `depth`, `instance` and `face` exactly as
 /// [`render_into`] does and leaves `bary` empty (length 0). For callers that only need
 /// visibility (masks, depth, per-face shading): half the memory traffic of a full render.
 pub fn render_ids_into(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderBuffers) {
-    render_impl::<false>(scene, camera, out);
+    render_impl::<false>(scene, camera, out, true);
+}
+
+/// Draws `scene` on top of what `out` already holds (depth, instance and face; `bary` is left
+/// empty), as if those meshes had been appended to the scene that produced `out`: rendering a
+/// static background once and each frame's meshes over a copy of it gives exactly the buffers of
+/// [`render_ids_into`] with the background first. If `out` does not have the camera's image size
+/// (or holds barycentrics) it is cleared first.
+pub fn render_ids_over(scene: &[(&TriMesh, u32)], camera: &Camera, out: &mut RenderBuffers) {
+    let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+    let n = w as usize * h as usize;
+    let fits = out.width == w
+        && out.height == h
+        && out.depth.len() == n
+        && out.instance.len() == n
+        && out.face.len() == n
+        && out.bary.is_empty();
+    render_impl::<false>(scene, camera, out, !fits);
 }
 
 fn render_impl<const BARY: bool>(
     scene: &[(&TriMesh, u32)],
     camera: &Camera,
     out: &mut RenderBuffers,
+    clear: bool,
 ) {
     let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
-    reset(out, w, h, BARY);
+    if clear {
+        reset(out, w, h, BARY);
+    }
     // Triangles in chunks (no concatenation copy), drawn in scene order then face order.
     let chunks: Vec<Vec<Tri>> =
         scene.iter().flat_map(|(m, id)| setup_mesh(m, *id, camera)).collect();

@@ -352,6 +352,17 @@ fn ids_only_render_matches_the_full_render() {
         assert_eq!(ids.instance, full.instance);
         assert_eq!(ids.face, full.face);
         assert!(ids.depth.iter().zip(&full.depth).all(|(a, b)| a.to_bits() == b.to_bits()));
+        // Background first, the rest drawn over a copy of it: the same buffers.
+        let mut over = RenderBuffers::empty(0, 0);
+        render_ids_over(&scene[..1], &cam, &mut over);
+        let background = over.clone();
+        render_ids_over(&scene[1..], &cam, &mut over);
+        assert_eq!(
+            (over.instance.clone(), over.face.clone()),
+            (ids.instance.clone(), ids.face.clone())
+        );
+        assert!(over.depth.iter().zip(&ids.depth).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert_ne!(background.instance, over.instance);
         // Every instance is visible somewhere, including the near-clipped box.
         for id in 1..=4 {
             assert!(full.instance.contains(&id), "instance {id} not drawn (distortion {dist})");
