@@ -3,7 +3,8 @@
 //!
 //! Defaults, from the Azure Kinect DK depth specification (systematic error < 11 mm + 0.1 % of
 //! the distance, random error σ ≤ 17 mm):
-//! - random depth noise: Gaussian with σ = 1 mm + 1.5 mm per metre of depth (4.3 mm at 2.2 m);
+//! - random depth noise: Gaussian with σ = 1 mm + 1.5 mm per metre of depth (4.3 mm at 2.2 m),
+//!   truncated at 3.67 σ ([`standard_normal`]);
 //! - systematic error: one offset per camera and frame, uniform in ±(1 mm + 0.1 % of depth);
 //! - millimetre quantisation (always: the files store whole mm);
 //! - missing depth where the surface is seen at a grazing angle (cos < 0.12, ~83°) and random
@@ -22,7 +23,8 @@
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Geometric, StandardNormal};
+use rand_distr::{Distribution, Geometric};
+use std::sync::OnceLock;
 
 /// Which sensor effects are applied.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,6 +76,76 @@ impl Default for SensorOptions {
     fn default() -> Self {
         Self::realistic()
     }
+}
+
+/// Quantiles of the standard normal at `(i + 0.5) / 4096`, `i = 0..4096` (Acklam's rational
+/// approximation, relative error < 1.2e-9).
+fn normal_quantiles() -> &'static [f32; 4096] {
+    static TABLE: OnceLock<[f32; 4096]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [0f32; 4096];
+        for (i, q) in t.iter_mut().enumerate() {
+            *q = inverse_normal_cdf((i as f64 + 0.5) / 4096.0) as f32;
+        }
+        t
+    })
+}
+
+/// Φ⁻¹(p) for p in (0, 1) (P. J. Acklam's algorithm).
+fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] =
+        [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
+}
+
+/// A standard normal sample from one 32-bit draw: the inverse CDF interpolated linearly between
+/// 4096 quantiles (so |x| < 3.67, a truncation that removes 2.4e-4 of the mass; the standard
+/// deviation is 0.9993). Several times cheaper than a ziggurat on f64, which matters at one
+/// sample per depth pixel.
+#[inline(always)]
+pub fn standard_normal(rng: &mut ChaCha8Rng) -> f32 {
+    let t = normal_quantiles();
+    let u: u32 = rng.random();
+    let i = (u >> 20) as usize;
+    let f = (u & 0xF_FFFF) as f32 * (1.0 / 1_048_576.0);
+    let j = (i + 1).min(4095);
+    t[i] + f * (t[j] - t[i])
 }
 
 /// Probability of a random depth dropout per pixel.
@@ -128,7 +200,7 @@ pub fn depth_to_sensor(
         let bias_unit: f32 = rng.random_range(-1.0..1.0);
         for d in z.iter_mut().filter(|d| **d > 0.0) {
             let sigma = 0.001 + 0.0015 * *d;
-            let g: f32 = StandardNormal.sample(rng);
+            let g = standard_normal(rng);
             *d += sigma * g + bias_unit * (0.001 + 0.001 * *d);
         }
     }
@@ -275,6 +347,24 @@ mod tests {
             (valid.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / valid.len() as f64).sqrt();
         assert!((sd - 4.3).abs() < 0.5, "sigma {sd} mm");
         assert!((mean - 2200.0).abs() < 1.0 + 2.2 + 0.5, "bias {mean}");
+    }
+
+    #[test]
+    fn table_normal_has_unit_variance_and_gaussian_quantiles() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut v: Vec<f64> = (0..400_000).map(|_| standard_normal(&mut rng) as f64).collect();
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!(mean.abs() < 0.005 && (sd - 1.0).abs() < 0.005, "mean {mean} sd {sd}");
+        v.sort_by(f64::total_cmp);
+        // Quantiles of N(0, 1): 2.5 % → −1.95996, 84.13 % → 1.0, 99.5 % → 2.5758.
+        for (p, z) in [(0.025, -1.959_964), (0.841_345, 1.0), (0.995, 2.575_829)] {
+            let q = v[(p * n) as usize];
+            assert!((q - z).abs() < 0.02, "quantile {p}: {q} vs {z}");
+        }
+        assert!((inverse_normal_cdf(0.975) - 1.959_963_985).abs() < 1e-8);
+        assert!((inverse_normal_cdf(1e-5) + 4.264_890_794).abs() < 1e-7);
     }
 
     #[test]
