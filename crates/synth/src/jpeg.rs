@@ -150,6 +150,8 @@ impl Bits {
 struct Quant {
     table: [u8; 64],
     mul: [f32; 64],
+    /// `mul` in zigzag order.
+    mul_zz: [f32; 64],
 }
 
 impl Quant {
@@ -163,7 +165,7 @@ impl Quant {
             let (r, c) = (i / 8, i % 8);
             mul[i] = (1.0 / (f64::from(table[i]) * AAN[r] * AAN[c] * 8.0)) as f32;
         }
-        Quant { table, mul }
+        Quant { table, mul, mul_zz: ZIGZAG.map(|z| mul[z]) }
     }
 }
 
@@ -178,40 +180,43 @@ struct Channel<'a> {
 /// libjpeg's `jfdctflt`: in-place 2-D AAN DCT of level-shifted samples (outputs scaled by
 /// `8 · AAN[r] · AAN[c]`).
 fn fdct(d: &mut [f32; 64]) {
-    for pass in 0..2 {
-        for i in 0..8 {
-            let (base, step) = if pass == 0 { (8 * i, 1) } else { (i, 8) };
-            let at = |k: usize| base + k * step;
-            let x = |k: usize| d[at(k)];
-            let (t0, t7) = (x(0) + x(7), x(0) - x(7));
-            let (t1, t6) = (x(1) + x(6), x(1) - x(6));
-            let (t2, t5) = (x(2) + x(5), x(2) - x(5));
-            let (t3, t4) = (x(3) + x(4), x(3) - x(4));
-            let (t10, t13) = (t0 + t3, t0 - t3);
-            let (t11, t12) = (t1 + t2, t1 - t2);
-            d[at(0)] = t10 + t11;
-            d[at(4)] = t10 - t11;
-            let z1 = (t12 + t13) * std::f32::consts::FRAC_1_SQRT_2;
-            d[at(2)] = t13 + z1;
-            d[at(6)] = t13 - z1;
-            let (t10, t11, t12) = (t4 + t5, t5 + t6, t6 + t7);
-            let z5 = (t10 - t12) * 0.382_683_43;
-            let z2 = 0.541_196_1 * t10 + z5;
-            let z4 = 1.306_563 * t12 + z5;
-            let z3 = t11 * std::f32::consts::FRAC_1_SQRT_2;
-            let (z11, z13) = (t7 + z3, t7 - z3);
-            d[at(5)] = z13 + z2;
-            d[at(3)] = z13 - z2;
-            d[at(1)] = z11 + z4;
-            d[at(7)] = z11 - z4;
+    for r in 0..8 {
+        let row: &mut [f32; 8] =
+            (&mut d[8 * r..8 * r + 8]).try_into().unwrap_or_else(|_| unreachable!());
+        *row = dct8(*row);
+    }
+    for c in 0..8 {
+        let col = dct8(std::array::from_fn(|k| d[8 * k + c]));
+        for (k, v) in col.into_iter().enumerate() {
+            d[8 * k + c] = v;
         }
     }
 }
 
-/// Round half up for |x| < 16384 (libjpeg's float quantiser trick; no libm call).
+/// One 8-point AAN pass.
+#[inline(always)]
+fn dct8(x: [f32; 8]) -> [f32; 8] {
+    let (t0, t7) = (x[0] + x[7], x[0] - x[7]);
+    let (t1, t6) = (x[1] + x[6], x[1] - x[6]);
+    let (t2, t5) = (x[2] + x[5], x[2] - x[5]);
+    let (t3, t4) = (x[3] + x[4], x[3] - x[4]);
+    let (t10, t13) = (t0 + t3, t0 - t3);
+    let (t11, t12) = (t1 + t2, t1 - t2);
+    let z1 = (t12 + t13) * std::f32::consts::FRAC_1_SQRT_2;
+    let (o10, o11, o12) = (t4 + t5, t5 + t6, t6 + t7);
+    let z5 = (o10 - o12) * 0.382_683_43;
+    let z2 = 0.541_196_1 * o10 + z5;
+    let z4 = 1.306_563 * o12 + z5;
+    let z3 = o11 * std::f32::consts::FRAC_1_SQRT_2;
+    let (z11, z13) = (t7 + z3, t7 - z3);
+    [t10 + t11, z11 + z4, t13 + z1, z13 - z2, t10 - t11, z13 + z2, t13 - z1, z11 - z4]
+}
+
+/// Round to nearest (ties to even) for |x| < 2²²: adding 1.5 · 2²³ leaves the integer in the
+/// mantissa (no float → int conversion, no libm call).
 #[inline(always)]
 fn round_q(x: f32) -> i32 {
-    (x + 16384.5) as i32 - 16384
+    (x + 12_582_912.0).to_bits() as i32 - 0x4B40_0000
 }
 
 /// Bits needed for |v| (JPEG magnitude category).
@@ -222,6 +227,7 @@ fn category(v: i32) -> u32 {
 
 /// Transforms, quantises and entropy-codes one block of samples (0..255 range, any float).
 fn encode_block(block: &mut [f32; 64], ch: &mut Channel, bits: &mut Bits) {
+    // Quantised coefficients in zigzag order, and a bit per non-zero AC coefficient.
     let mut q = [0i32; 64];
     let first = block[0];
     if block.iter().all(|&v| v == first) {
@@ -232,8 +238,8 @@ fn encode_block(block: &mut [f32; 64], ch: &mut Channel, bits: &mut Bits) {
             *v -= 128.0;
         }
         fdct(block);
-        for i in 0..64 {
-            q[i] = round_q(block[i] * ch.quant.mul[i]);
+        for ((q, &z), &m) in q.iter_mut().zip(&ZIGZAG).zip(&ch.quant.mul_zz) {
+            *q = round_q(block[z] * m);
         }
     }
     let diff = q[0] - ch.prev;
@@ -243,24 +249,28 @@ fn encode_block(block: &mut [f32; 64], ch: &mut Channel, bits: &mut Bits) {
     if n > 0 {
         bits.put((if diff < 0 { diff - 1 } else { diff }) as u32, n);
     }
-    let mut run = 0u32;
-    for &z in &ZIGZAG[1..] {
-        let v = q[z];
-        if v == 0 {
-            run += 1;
-            continue;
-        }
+    let mut nonzero = 0u64;
+    for (k, &v) in q.iter().enumerate().skip(1) {
+        nonzero |= u64::from(v != 0) << k;
+    }
+    // Walk the non-zero coefficients; the gaps are the zero runs.
+    let mut last = 0u32;
+    while nonzero != 0 {
+        let k = nonzero.trailing_zeros();
+        nonzero &= nonzero - 1;
+        let mut run = k - last - 1;
         while run > 15 {
             bits.put(u32::from(ch.ac.code[0xF0]), u32::from(ch.ac.size[0xF0]));
             run -= 16;
         }
+        let v = q[k as usize];
         let n = category(v);
         let sym = ((run << 4) | n) as usize;
         bits.put(u32::from(ch.ac.code[sym]), u32::from(ch.ac.size[sym]));
         bits.put((if v < 0 { v - 1 } else { v }) as u32, n);
-        run = 0;
+        last = k;
     }
-    if run > 0 {
+    if last < 63 {
         bits.put(u32::from(ch.ac.code[0]), u32::from(ch.ac.size[0]));
     }
 }
@@ -355,30 +365,30 @@ pub fn encode_gray(width: u32, height: u32, gray: &[u8], quality: u8) -> Result<
 pub fn encode_rgb(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>, String> {
     check(width, height, rgb.len(), 3)?;
     let (w, h) = (width as usize, height as usize);
-    // JFIF full-range YCbCr.
-    let mut y = vec![0f32; w * h];
-    let mut cb = vec![0f32; w * h];
-    let mut cr = vec![0f32; w * h];
-    for (i, p) in rgb.chunks_exact(3).enumerate() {
-        let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
-        y[i] = 0.299 * r + 0.587 * g + 0.114 * b;
-        cb[i] = -0.168_736 * r - 0.331_264 * g + 0.5 * b + 128.0;
-        cr[i] = 0.5 * r - 0.418_688 * g - 0.081_312 * b + 128.0;
-    }
+    // JFIF full-range YCbCr; chroma from the mean RGB of each 2×2 block (the transform is
+    // linear, so this is the mean of the pixels' chroma).
+    let y: Vec<f32> = rgb
+        .chunks_exact(3)
+        .map(|p| 0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2]))
+        .collect();
     let (cw, chh) = (w.div_ceil(2), h.div_ceil(2));
-    let down = |p: &[f32]| -> Vec<f32> {
-        let mut o = vec![0f32; cw * chh];
-        for v in 0..chh {
-            let (r0, r1) = (2 * v, (2 * v + 1).min(h - 1));
-            for u in 0..cw {
-                let (c0, c1) = (2 * u, (2 * u + 1).min(w - 1));
-                o[v * cw + u] =
-                    0.25 * ((p[r0 * w + c0] + p[r0 * w + c1]) + (p[r1 * w + c0] + p[r1 * w + c1]));
+    let (mut cb, mut cr) = (vec![0f32; cw * chh], vec![0f32; cw * chh]);
+    for v in 0..chh {
+        let (r0, r1) = (2 * v, (2 * v + 1).min(h - 1));
+        for u in 0..cw {
+            let (c0, c1) = (2 * u, (2 * u + 1).min(w - 1));
+            let mut m = [0f32; 3];
+            for (r, c) in [(r0, c0), (r0, c1), (r1, c0), (r1, c1)] {
+                let p = &rgb[3 * (r * w + c)..3 * (r * w + c) + 3];
+                for k in 0..3 {
+                    m[k] += f32::from(p[k]);
+                }
             }
+            let [r, g, b] = m.map(|x| 0.25 * x);
+            cb[v * cw + u] = -0.168_736 * r - 0.331_264 * g + 0.5 * b + 128.0;
+            cr[v * cw + u] = 0.5 * r - 0.418_688 * g - 0.081_312 * b + 128.0;
         }
-        o
-    };
-    let (cb, cr) = (down(&cb), down(&cr));
+    }
     let (ql, qc) = (Quant::new(&LUMA_Q, quality), Quant::new(&CHROMA_Q, quality));
     let (dl, al) =
         (Huffman::new(&DC_LUMA_BITS, &DC_VALUES), Huffman::new(&AC_LUMA_BITS, &AC_LUMA_VALUES));
@@ -480,6 +490,21 @@ mod tests {
         let flat = vec![200u8; 16 * 16];
         let back = decode(&encode_gray(16, 16, &flat, QUALITY).unwrap()).to_luma8();
         assert!(back.as_raw().iter().all(|&v| v.abs_diff(200) <= 1));
+    }
+
+    #[test]
+    fn quantiser_rounding_is_to_nearest() {
+        for (x, r) in [
+            (0.4f32, 0),
+            (0.6, 1),
+            (-0.6, -1),
+            (2.5, 2),
+            (3.5, 4),
+            (-1016.2, -1016),
+            (2047.7, 2048),
+        ] {
+            assert_eq!(round_q(x), r, "{x}");
+        }
     }
 
     #[test]
