@@ -155,7 +155,7 @@ pub const DROPOUT_RATE: f64 = 0.003;
 /// (0 = missing). `cos_view` is the per-pixel cosine between normal and viewing ray.
 ///
 /// Random dropouts are drawn as geometric gaps between dropped pixels (the same Bernoulli
-/// process as one draw per pixel, with far fewer draws).
+/// process as one draw per pixel, with far fewer draws). One pass over the image.
 pub fn depth_to_sensor(
     depth: &[f32],
     cos_view: &[f32],
@@ -164,17 +164,24 @@ pub fn depth_to_sensor(
     rng: &mut ChaCha8Rng,
 ) -> Vec<u16> {
     let n = depth.len();
+    if width == 0 || n == 0 {
+        return vec![0; n];
+    }
+    let h = n / width;
     let clean: Vec<f32> =
         depth.iter().map(|&d| if d.is_finite() && d > 0.0 { d } else { 0.0 }).collect();
-    let mut z = clean.clone();
-    if opts.flying_pixels && width > 0 {
-        let h = n / width;
-        // The farther 4-neighbour more than 5 cm behind each pixel (0 = none; missing
-        // neighbours are 0 and never qualify), then a coin flip per edge pixel.
-        let mut far = vec![0f32; width];
-        for v in 0..h {
-            let row = &clean[v * width..(v + 1) * width];
-            let behind = |o: f32, d: f32| if o - d > 0.05 { o } else { 0.0 };
+    let bias_unit: f32 = if opts.depth_noise { rng.random_range(-1.0..1.0) } else { 0.0 };
+    let gap = Geometric::new(DROPOUT_RATE).ok().filter(|_| opts.dropouts);
+    let mut next_drop = gap.as_ref().map_or(usize::MAX, |g| g.sample(rng) as usize);
+    let mut out = vec![0u16; n];
+    // The farther 4-neighbour more than 5 cm behind each pixel of a row (0 = none; missing
+    // neighbours are 0 and never qualify).
+    let mut far = vec![0f32; width];
+    let behind = |o: f32, d: f32| if o - d > 0.05 { o } else { 0.0 };
+    // One pass per row, in pixel order; per pixel: flying pixel, noise, dropouts.
+    for v in 0..h {
+        let row = &clean[v * width..(v + 1) * width];
+        if opts.flying_pixels {
             for u in 0..width {
                 let d = row[u];
                 let l = if u > 0 { behind(row[u - 1], d) } else { 0.0 };
@@ -187,39 +194,35 @@ pub fn depth_to_sensor(
                     *f = f.max(behind(a, d));
                 }
             }
-            for u in 0..width {
-                let (d, f) = (row[u], far[u]);
-                if d > 0.0 && f > 0.0 && rng.random::<f64>() < 0.5 {
-                    let a: f32 = rng.random();
-                    z[v * width + u] = d + a * (f - d);
-                }
+        }
+        for u in 0..width {
+            let i = v * width + u;
+            let mut d = row[u];
+            if i == next_drop {
+                next_drop = gap
+                    .as_ref()
+                    .map_or(usize::MAX, |g| i.saturating_add(1 + g.sample(rng) as usize));
+                continue;
             }
+            if d == 0.0 {
+                continue;
+            }
+            if opts.flying_pixels && far[u] > 0.0 && rng.random::<f64>() < 0.5 {
+                let a: f32 = rng.random();
+                d += a * (far[u] - d);
+            }
+            if opts.depth_noise {
+                let sigma = 0.001 + 0.0015 * d;
+                d += sigma * standard_normal(rng) + bias_unit * (0.001 + 0.001 * d);
+            }
+            if opts.dropouts && cos_view[i] < 0.12 {
+                continue;
+            }
+            // Round half up (values are positive); the cast saturates at 65535.
+            out[i] = if d > 0.0 { (d * 1000.0 + 0.5) as u16 } else { 0 };
         }
     }
-    if opts.depth_noise {
-        let bias_unit: f32 = rng.random_range(-1.0..1.0);
-        for d in z.iter_mut().filter(|d| **d > 0.0) {
-            let sigma = 0.001 + 0.0015 * *d;
-            let g = standard_normal(rng);
-            *d += sigma * g + bias_unit * (0.001 + 0.001 * *d);
-        }
-    }
-    if opts.dropouts {
-        for (d, &c) in z.iter_mut().zip(cos_view) {
-            if c < 0.12 {
-                *d = 0.0;
-            }
-        }
-        if let Ok(gap) = Geometric::new(DROPOUT_RATE) {
-            let mut i = gap.sample(rng) as usize;
-            while i < n {
-                z[i] = 0.0;
-                i = i.saturating_add(1 + gap.sample(rng) as usize);
-            }
-        }
-    }
-    // Round half up (values are positive); the cast saturates at 65535.
-    z.iter().map(|&d| if d > 0.0 { (d * 1000.0 + 0.5) as u16 } else { 0 }).collect()
+    out
 }
 
 /// Dilates (`r > 0`) or erodes (`r < 0`) a mask by `|r|` pixels (square structuring element);
