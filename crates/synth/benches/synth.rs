@@ -2,15 +2,15 @@
 //! (colour, depth, three masks, keypoints, fits, meshes, contacts), bytes written per frame,
 //! and where the time goes.
 //!
-//! - at 1 fps (BEHAVE's main release: 30 motion frames are simulated per written frame) and at
-//!   30 fps (motion amortised: what everything else costs per frame), on all threads;
+//! - at 1 fps (BEHAVE's main release) and at 30 fps, on all threads, with the process CPU time
+//!   per frame (what the rate would be on idle cores; the wall rate depends on the machine's load);
 //! - a per-stage breakdown (ms per written frame) on one thread, where the stages add up to
 //!   CPU time (see `behave_synth::stages`).
 //!
 //! Run: `cargo bench -p behave-synth --bench synth` (set `RAYON_NUM_THREADS` to pin the
 //! thread count of the throughput runs).
 
-use behave_geom::timing::median_secs;
+use behave_geom::timing::{cpu_secs, median_secs};
 use behave_synth::generate::{BodyChoice, Summary, SynthConfig};
 
 fn config(fps: f64, frames: usize) -> SynthConfig {
@@ -50,25 +50,38 @@ fn main() {
     for (fps, frames, iters) in [(1.0, 6, 1), (30.0, 30, 2)] {
         let cfg = config(fps, frames);
         let mut last = Summary::default();
+        let c0 = cpu_secs();
         let secs = median_secs(iters, || last = run(&cfg, "t"));
+        // Process CPU (all threads) per frame over the 1 + iters runs: on a shared machine the
+        // wall rate drops with the load, this does not.
+        let cpu = (cpu_secs() - c0) / ((iters + 1) * frames) as f64;
         println!(
-            "  fps {fps:>2}: {:.2} frames/s ({:.2} s for {frames} frames incl. motion), {:.0} kB per frame",
+            "  fps {fps:>2}: {:.2} frames/s ({:.2} s for {frames} frames incl. motion), {:.0} kB per frame; \
+             CPU {:.0} ms per frame (= {:.1} frames/s on 2 idle cores if CPU-bound)",
             frames as f64 / secs,
             secs,
-            last.bytes as f64 / frames as f64 / 1e3
+            last.bytes as f64 / frames as f64 / 1e3,
+            cpu * 1e3,
+            2.0 / cpu
         );
         println!("    stage ms per frame (all threads, approximate): {}", breakdown(&last));
     }
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
     let cfg = config(30.0, 10);
-    let s = one.install(|| {
+    let (s, cpu) = one.install(|| {
         run(&cfg, "warm");
-        run(&cfg, "1")
+        let c0 = cpu_secs();
+        let s = run(&cfg, "1");
+        (s, cpu_secs() - c0)
     });
+    let n = s.frames_written.max(1) as f64;
+    // Stage times are wall times of the one compute thread: they add up to its CPU time only
+    // on an otherwise idle machine (compare with the process CPU, which adds the I/O threads).
     println!(
-        "  one thread, fps 30, {} frames: {:.0} ms CPU per frame; stage ms per frame: {}",
+        "  one thread, fps 30, {} frames: stages sum to {:.0} ms per frame (process CPU {:.0} ms): {}",
         s.frames_written,
-        s.stages.total() / s.frames_written.max(1) as f64 * 1e3,
+        s.stages.total() / n * 1e3,
+        cpu / n * 1e3,
         breakdown(&s)
     );
 }
