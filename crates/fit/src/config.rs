@@ -72,20 +72,22 @@ pub struct Terms {
     /// Settings of further terms by name: the network-guided terms of the `behave` method
     /// ([`crate::terms::network`]). Names and defaults (used for any name not given):
     /// - `network_corr`: observed person point ↔ diffused body at the predicted canonical
-    ///   correspondence (metres, 3-D groups). Default 5e3, Geman–McClure σ = 5 cm.
+    ///   correspondence (metres, 3-D groups). Default 0 (off): the shipped `lite` weights'
+    ///   correspondence head is weak (22.9 cm mean error on validation, MODEL_CARD.md), and on
+    ///   the demo capture turning the term on made SMPL v2v worse (weight 5e3: 3.4 → 11.8 cm,
+    ///   300: 11.4 cm). Geman–McClure σ = 5 cm; 5e3 puts a 1 cm residual on the scale of the
+    ///   scan terms, for better-trained weights.
     /// - `network_object`: predicted object distance at template samples (metres). Default 5e3,
-    ///   Geman–McClure σ = 5 cm.
+    ///   Geman–McClure σ = 5 cm (with the shipped weights the demo's object v2v drops from 25.4
+    ///   to 10.4 cm aligned, together with the predicted-axes rotation hypothesis).
     /// - `network_contact`: predicted contacts pull body and object together (metres, 3-D).
     ///   Default 0 (off).
-    ///
-    /// The defaults put a 1 cm residual of each term on the scale of the scan terms; they were
-    /// not tuned against a trained network.
     pub extra: BTreeMap<String, TermConfig>,
 }
 
 /// Names of the [`Terms::extra`] terms and their defaults.
 pub const EXTRA_TERMS: [(&str, TermConfig); 3] = [
-    ("network_corr", TermConfig { weight: 5e3, loss: Loss::GemanMcClure { sigma: 0.05 } }),
+    ("network_corr", TermConfig { weight: 0.0, loss: Loss::GemanMcClure { sigma: 0.05 } }),
     ("network_object", TermConfig { weight: 5e3, loss: Loss::GemanMcClure { sigma: 0.05 } }),
     ("network_contact", TermConfig { weight: 0.0, loss: Loss::GemanMcClure { sigma: 0.05 } }),
 ];

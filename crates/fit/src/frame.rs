@@ -153,11 +153,12 @@ impl<'a> Fitter<'a> {
     fn add_network_terms(&self, input: &FrameInput, p: &mut Problem<'a>, body: bool) {
         let (Some(g), Some(d)) = (input.guidance(), &self.diffused) else { return };
         let t = &self.cfg.terms;
-        if body && !g.human.is_empty() {
+        if body && !g.human.is_empty() && t.extra("network_corr").weight > 0.0 {
             let v = self.cfg.network.corr_vector_below;
             p.add(BodyCorrespondence::new(d.clone(), g.human.clone(), v, t.extra("network_corr")));
         }
-        if let (Some(o), false) = (&self.object, g.contacts.is_empty()) {
+        let contacts_on = t.extra("network_contact").weight > 0.0;
+        if let (Some(o), false, true) = (&self.object, g.contacts.is_empty(), contacts_on) {
             let c = g.contacts.clone();
             p.add(Contacts::new(d.clone(), o.clone(), c, t.extra("network_contact")));
         }

@@ -230,12 +230,9 @@ fn exact_fields_recover_a_perturbed_body_and_object() {
     let cfg = FitConfig::default();
     let solver = SolverConfig { max_iters: 30, ..Default::default() };
     let mut p = Problem::new(&body, Blocks { betas: false, ..Blocks::body_only() });
-    p.add(BodyCorrespondence::new(
-        diffused,
-        g.human.clone(),
-        0.01,
-        cfg.terms.extra("network_corr"),
-    ));
+    // The term is off by default (weak shipped correspondences); test it at its design weight.
+    let corr = crate::config::TermConfig { weight: 5e3, ..cfg.terms.extra("network_corr") };
+    p.add(BodyCorrespondence::new(diffused, g.human.clone(), 0.01, corr));
     let (fit, _) = solve(&mut p, start.clone(), &solver).unwrap();
     let (before, after) =
         (mean_vertex_error(&body, &start, &truth), mean_vertex_error(&body, &fit, &truth));

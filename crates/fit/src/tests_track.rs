@@ -199,6 +199,11 @@ fn behave_method_tracks_a_simulated_capture_and_degrades_without_person_points()
         "network_contact".into(),
         crate::config::TermConfig { weight: 1e3, loss: crate::robust::Loss::L2 },
     );
+    // Off by default (weak shipped correspondences); turned on here so it is exercised.
+    cfg.terms.extra.insert(
+        "network_corr".into(),
+        crate::config::TermConfig { weight: 5e3, loss: crate::robust::Loss::L2 },
+    );
     let out = tmp.path().join("out");
     let opts = TrackOptions {
         method: crate::track::Method::Behave(tiny_predictor()),
