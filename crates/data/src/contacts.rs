@@ -99,6 +99,25 @@ pub fn face_part(labels: &[u8], face: [u32; 3], bary: [f32; 3]) -> i32 {
 
 /// Annotates contacts between an object mesh (world) and a body (world).
 pub fn annotate(object: &TriMesh, body: &ContactBody, opts: &ContactOptions) -> Result<Contacts> {
+    annotate_with_index(object, body, &MeshIndex::new(body.mesh)?, opts)
+}
+
+/// [`annotate`] with a closest-point index of `body.mesh` built (or refitted, for a moving body of
+/// fixed topology) by the caller, so a sequence can reuse one index. `index` must be of
+/// `body.mesh`; an index of another face count is an error.
+pub fn annotate_with_index(
+    object: &TriMesh,
+    body: &ContactBody,
+    index: &MeshIndex,
+    opts: &ContactOptions,
+) -> Result<Contacts> {
+    if index.num_faces() != body.mesh.faces.len() {
+        return Err(DataError::Invalid(format!(
+            "contacts: the index has {} faces, the body mesh {}",
+            index.num_faces(),
+            body.mesh.faces.len()
+        )));
+    }
     if object.faces.is_empty() || object.area() <= 0.0 {
         return Err(DataError::Invalid("contacts: the object mesh has no surface".into()));
     }
@@ -112,7 +131,6 @@ pub fn annotate(object: &TriMesh, body: &ContactBody, opts: &ContactOptions) -> 
             body.canonical.map(<[[f64; 3]]>::len)
         )));
     }
-    let index = MeshIndex::new(body.mesh)?;
     let samples = object.sample_surface(opts.samples, opts.seed);
     let res: Vec<_> =
         samples.points.par_iter().with_min_len(128).map(|&p| index.closest_signed(p)).collect();

@@ -335,6 +335,15 @@ fn contacts_match_brute_force_on_a_box_body() {
     assert_eq!(c.object_points.len(), 4000);
     let again = contacts::annotate(&object, &cb, &opts).unwrap();
     assert_eq!(c, again, "seeded sampling is deterministic");
+    // A reused index, refitted from another pose of the same topology, gives the same answer;
+    // an index of another mesh is refused.
+    let mut index =
+        behave_geom::spatial::MeshIndex::new(&shapes::cuboid(lo, [0.5, 0.9, 2.6])).unwrap();
+    index.refit(&body.vertices).unwrap();
+    assert_eq!(contacts::annotate_with_index(&object, &cb, &index, &opts).unwrap(), c);
+    let other =
+        behave_geom::spatial::MeshIndex::new(&shapes::uv_sphere([0.0; 3], 1.0, 8, 8)).unwrap();
+    assert!(contacts::annotate_with_index(&object, &cb, &other, &opts).is_err());
     let mut n_contact = 0;
     for i in 0..c.object_points.len() {
         let p = c.object_points[i];
