@@ -138,97 +138,313 @@ const fn dof(index: usize, lo: f64, hi: f64) -> Dof {
     Dof { index, lo, hi }
 }
 
+/// Range of motion of every non-root joint: bounds `[lo, hi]` (radians) of each axis-angle
+/// component in the parent frame (SMPL axes), after the usual clinical ranges: hip flexion up to
+/// 120° and extension 35°, knee 0–145°, spine segments ±25–35° (three of them), shoulders about
+/// ±100° per component (the arm hangs at 72° of adduction), elbow flexion 0–150°, wrists ±45°.
+/// The simulator's postures and IK stay inside these bounds (tested).
+pub const JOINT_LIMITS: [[[f64; 2]; 3]; 24] = {
+    const S: [[f64; 2]; 3] = [[-0.45, 0.6], [-0.45, 0.45], [-0.35, 0.35]];
+    const HIP: [[f64; 2]; 3] = [[-2.1, 0.6], [-0.7, 0.7], [-0.8, 0.8]];
+    const KNEE: [[f64; 2]; 3] = [[-0.05, 2.5], [-0.3, 0.3], [-0.3, 0.3]];
+    const ANKLE: [[f64; 2]; 3] = [[-0.8, 0.8], [-0.5, 0.5], [-0.5, 0.5]];
+    const FOOT: [[f64; 2]; 3] = [[-0.5, 0.5], [-0.3, 0.3], [-0.3, 0.3]];
+    const NECK: [[f64; 2]; 3] = [[-0.6, 0.6], [-0.8, 0.8], [-0.5, 0.5]];
+    const COLLAR: [[f64; 2]; 3] = [[-0.4, 0.4], [-0.4, 0.4], [-0.4, 0.4]];
+    const SHOULDER: [[f64; 2]; 3] = [[-1.7, 1.7], [-1.8, 1.8], [-1.8, 1.8]];
+    const L_ELBOW: [[f64; 2]; 3] = [[-0.3, 0.3], [-2.6, 0.0], [-0.3, 0.3]];
+    const R_ELBOW: [[f64; 2]; 3] = [[-0.3, 0.3], [0.0, 2.6], [-0.3, 0.3]];
+    const WRIST: [[f64; 2]; 3] = [[-0.8, 0.8], [-0.8, 0.8], [-0.8, 0.8]];
+    const HAND: [[f64; 2]; 3] = [[-0.3, 0.3], [-0.3, 0.3], [-0.3, 0.3]];
+    const FREE: [[f64; 2]; 3] = [[-7.0, 7.0], [-7.0, 7.0], [-7.0, 7.0]];
+    [
+        FREE, HIP, HIP, S, KNEE, KNEE, S, ANKLE, ANKLE, S, FOOT, FOOT, NECK, COLLAR, COLLAR, NECK,
+        SHOULDER, SHOULDER, L_ELBOW, R_ELBOW, WRIST, WRIST, HAND, HAND,
+    ]
+};
+
+/// The first pose component outside [`JOINT_LIMITS`] as `(joint, component, value)`, if any.
+pub fn limit_violation(pose: &[f64]) -> Option<(usize, usize, f64)> {
+    (1..24.min(pose.len() / 3)).find_map(|k| {
+        (0..3).find_map(|c| {
+            let v = pose[3 * k + c];
+            let [lo, hi] = JOINT_LIMITS[k][c];
+            (v < lo - 1e-9 || v > hi + 1e-9).then_some((k, c, v))
+        })
+    })
+}
+
+/// The IK degree of freedom for component `c` of joint `k`, with the [`JOINT_LIMITS`] bounds.
+pub fn limited(k: usize, c: usize) -> Dof {
+    let [lo, hi] = JOINT_LIMITS[k][c];
+    dof(3 * k + c, lo, hi)
+}
+
 /// The arm chain of side `left` (shoulder 3 DOF, elbow flexion), with joint limits.
 pub fn arm_dofs(left: bool) -> [Dof; 4] {
     let (s, e) = if left { (j::L_SHOULDER, j::L_ELBOW) } else { (j::R_SHOULDER, j::R_ELBOW) };
-    let (elo, ehi) = if left { (-2.6, 0.0) } else { (0.0, 2.6) };
-    [
-        dof(3 * s, -1.6, 1.6),
-        dof(3 * s + 1, -1.8, 1.8),
-        dof(3 * s + 2, -1.7, 1.7),
-        dof(3 * e + 1, elo, ehi),
-    ]
+    [limited(s, 0), limited(s, 1), limited(s, 2), limited(e, 1)]
 }
 
 /// The leg chain of side `left` (hip 3 DOF, knee flexion), with joint limits.
 pub fn leg_dofs(left: bool) -> [Dof; 4] {
     let (h, k) = if left { (j::L_HIP, j::L_KNEE) } else { (j::R_HIP, j::R_KNEE) };
+    [limited(h, 0), limited(h, 1), limited(h, 2), limited(k, 0)]
+}
+
+/// Spine flexion and twist of the three spine joints (the torso helps the arms reach).
+pub fn spine_dofs() -> [Dof; 6] {
     [
-        dof(3 * h, -2.0, 0.6),
-        dof(3 * h + 1, -0.6, 0.6),
-        dof(3 * h + 2, -0.7, 0.7),
-        dof(3 * k, 0.0, 2.4),
+        limited(j::SPINE1, 0),
+        limited(j::SPINE2, 0),
+        limited(j::SPINE3, 0),
+        limited(j::SPINE1, 1),
+        limited(j::SPINE2, 1),
+        limited(j::SPINE3, 1),
     ]
 }
 
-/// Damped least squares: moves joint `effector` toward `target` (world, metres) by changing the
-/// `dofs` of `pose`, within their limits. Returns the remaining distance, metres.
+/// One IK goal: joint `effector` should reach `target` (metres, the frame of `trans`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// Joint index.
+    pub effector: usize,
+    /// Target position, metres.
+    pub target: Vector3<f64>,
+}
+
+/// Points of the body kept out of an obstacle by [`solve_ik_goals`]: each `(a, b, t, radius)`
+/// is the point `(1 − t) p_a + t p_b` between joints `a` and `b` with the body's radius there;
+/// `sd(p)` gives the obstacle's signed distance at `p` and its gradient (unit, outward).
+pub struct Avoid<'a> {
+    /// The points, see above.
+    pub points: Vec<(usize, usize, f64, f64)>,
+    /// Clearance kept beyond the radius, metres.
+    pub margin: f64,
+    /// Signed distance and its gradient.
+    pub sd: &'a dyn Fn(&Vector3<f64>) -> (f64, Vector3<f64>),
+}
+
+/// An orientation goal: joint `joint`'s local axis `axis` should point along `dir` (world, unit);
+/// the residual `weight (R axis − dir)` is in metres-equivalent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisGoal {
+    /// Joint index.
+    pub joint: usize,
+    /// Unit axis in the joint's frame.
+    pub axis: Vector3<f64>,
+    /// Unit direction it should take, world.
+    pub dir: Vector3<f64>,
+    /// Weight, metres per unit of direction error.
+    pub weight: f64,
+}
+
+/// Regularised multi-goal IK: minimises `Σ |p_e − target_e|² + Σ_k (μ_k (q_k − q0_k))²` (plus,
+/// with `avoid`, the squared depth of each avoided point inside its obstacle margin, and the
+/// [`AxisGoal`] residuals of `axes`) over the
+/// `dofs` (within their limits) by Levenberg–Marquardt with the analytic Jacobian, where `q0` is
+/// the pose on entry and `mu[k]` (metres per radian) the stiffness of DOF `k`.
 ///
-/// Each iteration solves `(JᵀJ + λ²I) Δ = Jᵀ e` with a central-difference Jacobian and clamps
-/// to the limits; the step is capped at 0.3 rad per DOF so the solution stays near the start
-/// pose (which keeps consecutive frames smooth).
-pub fn solve_ik(
+/// The stiffness term makes the solution unique and a continuous function of the targets (so a
+/// motion stays smooth when every instant is solved independently), and lets stiff DOFs move
+/// only when the soft ones cannot reach. Returns the largest remaining goal distance, metres.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_ik_goals(
     skel: &Skeleton,
     pose: &mut [f64],
     trans: &Vector3<f64>,
-    effector: usize,
-    target: &Vector3<f64>,
+    goals: &[Goal],
     dofs: &[Dof],
+    mu: &[f64],
     iters: usize,
+    avoid: Option<&Avoid>,
+    axes: &[AxisGoal],
 ) -> f64 {
-    let err = |pose: &[f64]| target - skel.fk(pose, trans).pos[effector];
-    let mut e = err(pose);
-    let mut lambda = 0.05f64;
     let n = dofs.len();
-    let mut backup = vec![0.0; n];
-    for _ in 0..iters {
-        if e.norm() < 1e-4 {
-            break;
+    let ng = 3 * goals.len();
+    let pts: &[(usize, usize, f64, f64)] = avoid.map_or(&[], |a| &a.points);
+    let na = pts.len();
+    let nx = 3 * axes.len();
+    let m = ng + na + nx + n;
+    let q0: Vec<f64> = dofs.iter().map(|d| pose[d.index]).collect();
+    // Whether joint `k` moves joint `e` (is `e` or one of its ancestors).
+    let moves = |k: usize, e: usize| {
+        let mut x = e as i32;
+        while x >= 0 {
+            if x as usize == k {
+                return true;
+            }
+            x = skel.parents[x as usize];
         }
-        let mut jac = nalgebra::DMatrix::<f64>::zeros(3, n);
-        let h = 1e-5;
-        for (c, d) in dofs.iter().enumerate() {
-            let x0 = pose[d.index];
-            pose[d.index] = x0 + h;
-            let a = skel.fk(pose, trans).pos[effector];
-            pose[d.index] = x0 - h;
-            let b = skel.fk(pose, trans).pos[effector];
-            pose[d.index] = x0;
-            let col = (a - b) / (2.0 * h);
-            for r in 0..3 {
-                jac[(r, c)] = col[r];
+        false
+    };
+    let chains: Vec<Vec<bool>> = dofs
+        .iter()
+        .map(|d| goals.iter().map(|g| moves(d.index / 3, g.effector)).collect())
+        .collect();
+    let xchains: Vec<Vec<bool>> =
+        dofs.iter().map(|d| axes.iter().map(|x| moves(d.index / 3, x.joint)).collect()).collect();
+    let pchains: Vec<Vec<[bool; 2]>> = dofs
+        .iter()
+        .map(|d| pts.iter().map(|p| [moves(d.index / 3, p.0), moves(d.index / 3, p.1)]).collect())
+        .collect();
+    // Residuals, and for the avoided points their gradients (zero when clear).
+    let resid = |pose: &[f64], f: &JointFrames| -> (nalgebra::DVector<f64>, Vec<Vector3<f64>>) {
+        let mut r = nalgebra::DVector::zeros(m);
+        for (g, goal) in goals.iter().enumerate() {
+            let e = f.pos[goal.effector] - goal.target;
+            for c in 0..3 {
+                r[3 * g + c] = e[c];
             }
         }
-        let jt = jac.transpose();
-        let a = &jt * &jac + nalgebra::DMatrix::<f64>::identity(n, n) * (lambda * lambda);
-        let rhs = &jt * nalgebra::DVector::from_column_slice(e.as_slice());
-        let Some(step) = a.lu().solve(&rhs) else { break };
-        for (c, d) in dofs.iter().enumerate() {
-            backup[c] = pose[d.index];
-            let s = step[c].clamp(-0.3, 0.3);
-            pose[d.index] = (pose[d.index] + s).clamp(d.lo, d.hi);
+        let mut grads = vec![Vector3::zeros(); na];
+        if let Some(av) = avoid {
+            for (i, &(a, b, t, rad)) in pts.iter().enumerate() {
+                let p = f.pos[a] * (1.0 - t) + f.pos[b] * t;
+                let (d, g) = (av.sd)(&p);
+                let pen = rad + av.margin - d;
+                if pen > 0.0 {
+                    r[ng + i] = pen;
+                    grads[i] = g;
+                }
+            }
         }
-        let e_new = err(pose);
-        if e_new.norm() < e.norm() {
-            e = e_new;
-            lambda = (lambda * 0.5).max(1e-3);
-        } else {
-            // Worse: undo and damp harder (Levenberg–Marquardt style).
+        for (i, x) in axes.iter().enumerate() {
+            let e = (f.rot[x.joint] * x.axis - x.dir) * x.weight;
+            for c in 0..3 {
+                r[ng + na + 3 * i + c] = e[c];
+            }
+        }
+        for (k, d) in dofs.iter().enumerate() {
+            r[ng + na + nx + k] = mu[k] * (pose[d.index] - q0[k]);
+        }
+        (r, grads)
+    };
+    let mut f = skel.fk(pose, trans);
+    let (mut r, mut grads) = resid(pose, &f);
+    let mut cost = r.norm_squared();
+    let mut lambda = 1e-3f64;
+    let mut backup = vec![0.0; n];
+    for _ in 0..iters {
+        if cost < 1e-14 {
+            break;
+        }
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(m, n);
+        for (col, d) in dofs.iter().enumerate() {
+            let (k, c) = (d.index / 3, d.index % 3);
+            let w = Vector3::new(pose[3 * k], pose[3 * k + 1], pose[3 * k + 2]);
+            let dr = rotation::exp_derivative(&w)[c];
+            let rk = rotation::exp(&w);
+            let par = skel.parents[k];
+            let rp = if par < 0 { Matrix3::identity() } else { f.rot[par as usize] };
+            // p_e − p_k = R_p R_k v with v fixed, so ∂p_e/∂w_c = R_p ∂R_k/∂w_c R_kᵀ R_pᵀ (p_e − p_k).
+            let a = rp * dr * rk.transpose() * rp.transpose();
+            let dp = |x: usize| a * (f.pos[x] - f.pos[k]);
+            for (g, goal) in goals.iter().enumerate() {
+                if chains[col][g] {
+                    let v = dp(goal.effector);
+                    for rr in 0..3 {
+                        jac[(3 * g + rr, col)] = v[rr];
+                    }
+                }
+            }
+            for (i, &(pa, pb, t, _)) in pts.iter().enumerate() {
+                if grads[i] != Vector3::zeros() {
+                    let mut v = Vector3::zeros();
+                    if pchains[col][i][0] {
+                        v += dp(pa) * (1.0 - t);
+                    }
+                    if pchains[col][i][1] {
+                        v += dp(pb) * t;
+                    }
+                    jac[(ng + i, col)] = -grads[i].dot(&v);
+                }
+            }
+            for (i, x) in axes.iter().enumerate() {
+                if xchains[col][i] {
+                    let v = a * (f.rot[x.joint] * x.axis) * x.weight;
+                    for rr in 0..3 {
+                        jac[(ng + na + 3 * i + rr, col)] = v[rr];
+                    }
+                }
+            }
+            jac[(ng + na + nx + col, col)] = mu[col];
+        }
+        let jt = jac.transpose();
+        let grad = &jt * &r;
+        let jtj = &jt * &jac;
+        let mut improved = false;
+        while lambda < 1e4 {
+            // Projected LM with an active set: a DOF at a limit that the step would push
+            // further out is held fixed and the step re-solved without it.
+            let mut fixed = vec![false; n];
+            let mut step = nalgebra::DVector::zeros(n);
+            for _ in 0..4 {
+                let mut a = jtj.clone();
+                let mut g = grad.clone();
+                for k in 0..n {
+                    a[(k, k)] += lambda * (1.0 + a[(k, k)]);
+                    if fixed[k] {
+                        for c in 0..n {
+                            a[(k, c)] = 0.0;
+                            a[(c, k)] = 0.0;
+                        }
+                        a[(k, k)] = 1.0;
+                        g[k] = 0.0;
+                    }
+                }
+                let Some(st) = a.lu().solve(&g) else { break };
+                step = st;
+                let mut changed = false;
+                for (c, d) in dofs.iter().enumerate() {
+                    let x = pose[d.index];
+                    let out = (x <= d.lo + 1e-12 && step[c] > 0.0)
+                        || (x >= d.hi - 1e-12 && step[c] < 0.0);
+                    if out && !fixed[c] {
+                        fixed[c] = true;
+                        changed = true;
+                    }
+                }
+                if !changed {
+                    break;
+                }
+            }
+            for (c, d) in dofs.iter().enumerate() {
+                backup[c] = pose[d.index];
+                let s = (-step[c]).clamp(-0.3, 0.3);
+                pose[d.index] = (pose[d.index] + s).clamp(d.lo, d.hi);
+            }
+            let f_new = skel.fk(pose, trans);
+            let (r_new, g_new) = resid(pose, &f_new);
+            let c_new = r_new.norm_squared();
+            if c_new < cost {
+                improved = cost - c_new > 1e-15;
+                f = f_new;
+                r = r_new;
+                grads = g_new;
+                cost = c_new;
+                lambda = (lambda * 0.3).max(1e-7);
+                break;
+            }
             for (c, d) in dofs.iter().enumerate() {
                 pose[d.index] = backup[c];
             }
-            lambda *= 4.0;
-            if lambda > 10.0 {
-                break;
-            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
         }
     }
-    e.norm()
+    goals.iter().map(|g| (f.pos[g.effector] - g.target).norm()).fold(0.0, f64::max)
 }
 
 /// A body posture by named angles (radians), turned into SMPL pose vectors by [`Posture::pose`].
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Posture {
+    /// Forward tilt of the pelvis (a stoop), radians. The thighs tilt with it unless the hips
+    /// extend by as much: `hip_flex` is relative to the pelvis, so `hip_flex = pelvis_pitch`
+    /// keeps the thighs vertical.
+    pub pelvis_pitch: f64,
     /// Forward bend of the whole spine (split over spine1..3).
     pub spine_flex: f64,
     /// Sideways twist of the spine (about the vertical), split over spine1..3.
@@ -260,6 +476,7 @@ impl Posture {
         let l = |x: f64, y: f64| x + (y - x) * w;
         let l2 = |x: [f64; 2], y: [f64; 2]| [l(x[0], y[0]), l(x[1], y[1])];
         Posture {
+            pelvis_pitch: l(self.pelvis_pitch, b.pelvis_pitch),
             spine_flex: l(self.spine_flex, b.spine_flex),
             spine_twist: l(self.spine_twist, b.spine_twist),
             hip_flex: l2(self.hip_flex, b.hip_flex),
@@ -272,10 +489,18 @@ impl Posture {
         }
     }
 
-    /// The 72-D SMPL pose of this posture with root axis-angle `root`.
+    /// The 72-D SMPL pose of this posture with root axis-angle `root` (the pelvis pitch is
+    /// applied in the pelvis frame, after `root`), within [`JOINT_LIMITS`].
     pub fn pose(&self, root: &Vector3<f64>) -> Vec<f64> {
         let mut p = vec![0.0; 72];
         let mut set = |k: usize, w: [f64; 3]| p[3 * k..3 * k + 3].copy_from_slice(&w);
+        let root = if self.pelvis_pitch == 0.0 {
+            *root
+        } else {
+            rotation::log(
+                &(rotation::exp(root) * rotation::exp(&Vector3::new(self.pelvis_pitch, 0.0, 0.0))),
+            )
+        };
         set(j::PELVIS, [root.x, root.y, root.z]);
         for s in [j::SPINE1, j::SPINE2, j::SPINE3] {
             set(s, [self.spine_flex / 3.0, self.spine_twist / 3.0, 0.0]);
@@ -301,6 +526,13 @@ impl Posture {
             let w = rotation::log(&(f * r));
             set(sh, [w.x, w.y, w.z]);
             set(el, [0.0, sg * self.elbow_flex[i], 0.0]);
+        }
+        // Combined angles (a bend plus a gait, say) stop at the joint limits.
+        for k in 1..24 {
+            for c in 0..3 {
+                let [lo, hi] = JOINT_LIMITS[k][c];
+                p[3 * k + c] = p[3 * k + c].clamp(lo, hi);
+            }
         }
         p
     }
@@ -361,6 +593,29 @@ mod tests {
     }
 
     #[test]
+    fn goal_ik_reaches_both_hands_and_moves_little_for_a_small_change() {
+        let body = capsule_body(Gender::Male);
+        let skel = Skeleton::new(&body, &[]).unwrap();
+        let z = Vector3::zeros();
+        let solve = |dz: f64| {
+            let mut pose = Posture::standing().pose(&z);
+            let goals = [
+                Goal { effector: j::L_HAND, target: Vector3::new(0.25, 0.05, 0.35 + dz) },
+                Goal { effector: j::R_HAND, target: Vector3::new(-0.25, 0.05, 0.35 + dz) },
+            ];
+            let mut dofs = arm_dofs(true).to_vec();
+            dofs.extend(arm_dofs(false));
+            let d = solve_ik_goals(&skel, &mut pose, &z, &goals, &dofs, &[0.005; 8], 60, None, &[]);
+            assert!(d < 1e-3, "residual {d}");
+            assert!(limit_violation(&pose).is_none());
+            pose
+        };
+        let (a, b) = (solve(0.0), solve(0.002));
+        let change = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(change < 0.05, "2 mm of target moved a joint by {change} rad");
+    }
+
+    #[test]
     fn ik_reaches_reachable_targets_within_limits() {
         let body = capsule_body(Gender::Male);
         let skel = Skeleton::new(&body, &[]).unwrap();
@@ -370,7 +625,18 @@ mod tests {
             let sx = if left { 1.0 } else { -1.0 };
             let target = Vector3::new(sx * 0.2, 0.1, 0.35);
             let eff = if left { j::L_HAND } else { j::R_HAND };
-            let d = solve_ik(&skel, &mut pose, &z, eff, &target, &arm_dofs(left), 60);
+            let goal = [Goal { effector: eff, target }];
+            let d = solve_ik_goals(
+                &skel,
+                &mut pose,
+                &z,
+                &goal,
+                &arm_dofs(left),
+                &[1e-4; 4],
+                60,
+                None,
+                &[],
+            );
             assert!(d < 5e-3, "left={left}: residual {d}");
             for dd in arm_dofs(left) {
                 assert!(pose[dd.index] >= dd.lo && pose[dd.index] <= dd.hi);

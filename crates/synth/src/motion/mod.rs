@@ -1,114 +1,56 @@
-//! Motions at 30 fps: scripted keys ([`script`]) → posture → IK onto the object's contact
-//! points → the body resting on the floor (or on the seat) → the object pushed out of the body.
+//! Motions: scripted keys ([`script`]) → posture → the body resting on the floor (or on the
+//! seat) → IK onto the object's contact points → the carried object following the hands and
+//! kept out of the body.
 //!
-//! Placement: each sequence places the person's start frame `L` on the stage (floor) with a
-//! seeded yaw of ±45° around facing k1 and a seeded offset of ±0.15 m, so the interaction
-//! happens about 2.2 m in front of k1, in view of all four Kinects.
-//! Guarantees (tested): hands/feet reach their contact points, the object moves rigidly with
-//! them, no body vertex lies deeper than 1 cm inside the object, the body never goes below the
-//! floor, consecutive frames differ smoothly.
+//! Placement: each sequence places the person's start frame `L` (y down, facing −z, feet on the
+//! floor at the origin) on the stage with a seeded yaw of ±45° around facing k1 and a seeded
+//! offset of ±0.15 m, so the interaction happens about 2.2 m in front of k1, in view of all four
+//! Kinects. Everything is solved in `L`, then mapped to the k1 world.
+//!
+//! Time: the script is a continuous function of time, and every instant is solved on its own
+//! (from the scripted posture, not from the previous instant), so [`simulate_at`] evaluates
+//! only the instants a capture writes, and gives exactly the frames [`simulate`] gives at those
+//! instants at 30 fps. Per-sequence work (object and body measurements, the layout of the
+//! interaction, the object's distance field) is done once.
+//!
+//! Guarantees (tested over every object/action pair, 30 fps): hands and feet reach their
+//! contact points and the held object moves rigidly with them, no body vertex lies deeper than
+//! 1 cm inside the object, the body never goes below the floor, joints stay within
+//! [`crate::skeleton::JOINT_LIMITS`], and no joint or object moves more than 8 cm per frame.
 
+mod collide;
+mod info;
+mod plan;
 pub mod script;
+mod skin;
 
 use crate::error::{Result, SynthError};
 use crate::objects::ObjectModel;
-use crate::rig::{CAMERA_HEIGHT, Rig, gravity};
-use crate::skeleton::{Skeleton, arm_dofs, j, leg_dofs, solve_ik};
+use crate::rig::Rig;
+use crate::skeleton::{
+    Avoid, AxisGoal, Goal, Posture, Skeleton, arm_dofs, j, leg_dofs, limited, solve_ik_goals,
+};
 use behave_body::{Body, BodyParams};
-use behave_geom::spatial::MeshIndex;
-use behave_geom::{Rigid, TriMesh, rotation};
+use behave_geom::{Rigid, rotation};
+use collide::{Collider, Support};
+pub use info::{BodyDims, ObjectInfo};
 use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 pub use script::{ACTIONS, Behaviour, Effector, actions_for, behaviour};
+use script::{Key, ObjectMotion};
 
 /// Motion frame rate, frames per second (BEHAVE's Kinects run at 30 fps).
 pub const MOTION_FPS: f64 = 30.0;
-/// Deepest allowed body penetration into the object, metres.
-pub const MAX_PENETRATION: f32 = 0.008;
-
-/// Object measurements the scripts need (template frame, metres).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ObjectInfo {
-    /// Bounding box minimum.
-    pub lo: Vector3<f64>,
-    /// Bounding box maximum.
-    pub hi: Vector3<f64>,
-    /// Bounding box centre in x and z (y = 0, on the floor).
-    pub centre: Vector3<f64>,
-    /// Extent in x.
-    pub width: f64,
-    /// Height above the floor.
-    pub height: f64,
-    /// Extent in z.
-    pub depth: f64,
-    /// Template y of the two-hand side grip.
-    pub grip_y: f64,
-    /// Height of the side grip above the floor.
-    pub grip_h: f64,
-    /// One-hand grip point and its outward normal.
-    pub handle: Vector3<f64>,
-    /// Outward normal at the handle.
-    pub handle_n: Vector3<f64>,
-    /// Seat height above the floor (top of the sitting surface) and its z.
-    pub seat_h: f64,
-    /// z of the seat centre.
-    pub seat_z: f64,
-    /// Large furniture (chairs, tables, yoga ball): lifted less high.
-    pub big: bool,
-}
-
-impl ObjectInfo {
-    /// Measures `m`.
-    pub fn new(m: &ObjectModel) -> ObjectInfo {
-        let (lo, hi) = m.simplified.mesh.bounds();
-        let lo = Vector3::new(lo[0] as f64, lo[1] as f64, lo[2] as f64);
-        let hi = Vector3::new(hi[0] as f64, hi[1] as f64, hi[2] as f64);
-        let centre = Vector3::new(0.5 * (lo.x + hi.x), 0.0, 0.5 * (lo.z + hi.z));
-        let height = -lo.y;
-        let name = m.name.as_str();
-        let grip_frac = match name {
-            "chairblack" | "chairwood" => 0.47 / height,
-            "tablesmall" | "tablesquare" | "stool" => 0.97,
-            "plasticcontainer" => 0.8,
-            "yogaball" | "basketball" | "keyboard" | "yogamat" | "toolbox" => 0.5,
-            _ => 0.6,
-        };
-        let up = -Vector3::y();
-        let (handle, handle_n) = match name {
-            "suitcase" => (Vector3::new(0.0, -0.69 - 0.013, 0.0), up),
-            "toolbox" => (Vector3::new(0.0, -0.26 - 0.013, 0.0), up),
-            "backpack" => (Vector3::new(0.0, -0.498, 0.0), up),
-            "trashbin" => (Vector3::new(hi.x, -height * 0.97, 0.0), Vector3::x()),
-            "monitor" => (Vector3::new(0.0, -0.2, 0.055), Vector3::z()),
-            "chairblack" => (Vector3::new(0.0, -0.94, 0.215), up),
-            "chairwood" => (Vector3::new(-0.18, -0.88, 0.17), up),
-            _ => (Vector3::new(centre.x, -height, centre.z), up),
-        };
-        let (seat_h, seat_z) = match name {
-            "chairblack" => (0.47, 0.0),
-            "chairwood" => (0.45, 0.0),
-            _ => (height, centre.z),
-        };
-        let big =
-            matches!(name, "chairblack" | "chairwood" | "tablesmall" | "tablesquare" | "yogaball");
-        ObjectInfo {
-            lo,
-            hi,
-            centre,
-            width: hi.x - lo.x,
-            height,
-            depth: hi.z - lo.z,
-            grip_y: -grip_frac * height,
-            grip_h: grip_frac * height,
-            handle,
-            handle_n,
-            seat_h,
-            seat_z,
-            big,
-        }
-    }
-}
+/// Deepest body penetration into the object the solver leaves, metres.
+pub const MAX_PENETRATION: f32 = 0.006;
+/// Largest shoulder–hand distance while lifting, as a fraction of the arm's length.
+const HOLD_REACH: f64 = 0.92;
+/// Clearance between the palm and the surface it holds, metres (the palm joint sits the palm's
+/// half-thickness, measured on the body, plus this from the surface).
+pub const PALM_GAP: f64 = 0.0015;
+/// Distance of the toe joint from the surface it pushes, metres.
+pub const FOOT_OFFSET: f64 = 0.046;
 
 /// One simulated instant: SMPL parameters (72-D pose, world = k1) and the object's
 /// template → world transform (`x_world = r x_template + t`).
@@ -118,6 +60,21 @@ pub struct MotionFrame {
     pub params: BodyParams,
     /// Object template → world.
     pub object: Rigid,
+    /// The scripted contacts at this instant (weight 1 = held).
+    pub contacts: Vec<HeldContact>,
+}
+
+/// A scripted contact at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldContact {
+    /// The body point in contact.
+    pub effector: Effector,
+    /// SMPL joint of the effector.
+    pub joint: usize,
+    /// Contact point on the object, template frame, metres.
+    pub point: Vector3<f64>,
+    /// Blend weight: 0 = free, 1 = on the point.
+    pub weight: f64,
 }
 
 /// Subject `sub` (1-based, `Sub01`..`Sub08`)'s shape: 10 betas drawn from N(0, 0.7²) for the
@@ -135,65 +92,24 @@ pub fn subject_betas(sub: u32) -> Vec<f64> {
         .collect()
 }
 
-fn yaw(a: f64) -> Matrix3<f64> {
+pub(crate) fn yaw(a: f64) -> Matrix3<f64> {
     let (s, c) = a.sin_cos();
     Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 }
 
-/// Heights of the object's supporting surfaces (up to the seat) on a 2 cm grid of the stage floor.
-struct Support {
-    x0: f64,
-    z0: f64,
-    n: usize,
-    h: Vec<f64>,
-}
-
-const CELL: f64 = 0.02;
-
-impl Support {
-    fn new(mesh: &TriMesh, to_world: &Rigid, stage: &Rigid, seat_h: f64) -> Support {
-        let world_to_stage = stage.inverse().compose(to_world);
-        let pts: Vec<Vector3<f64>> = mesh
-            .vertices
-            .iter()
-            .map(|v| world_to_stage.apply(&Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64)))
-            .collect();
-        let (x0, z0) = pts.iter().fold((f64::MAX, f64::MAX), |a, p| (a.0.min(p.x), a.1.min(p.z)));
-        let n = 64;
-        let mut s = Support { x0: x0 - CELL, z0: z0 - CELL, n, h: vec![0.0; n * n] };
-        for f in &mesh.faces {
-            let [a, b, c] = f.map(|i| pts[i as usize]);
-            let len = (b - a).norm().max((c - a).norm()).max((c - b).norm());
-            let k = ((len / (CELL * 0.5)).ceil() as usize).clamp(1, 200);
-            for i in 0..=k {
-                for jj in 0..=(k - i) {
-                    let p = a + (b - a) * (i as f64 / k as f64) + (c - a) * (jj as f64 / k as f64);
-                    let hgt = -p.y;
-                    // Only the sitting surface supports: not the backrest above it, nor the
-                    // sides and legs below it (those would lift the shins).
-                    if hgt > seat_h + 0.01 || hgt < seat_h - 0.12 {
-                        continue;
-                    }
-                    if let Some(idx) = s.cell(p.x, p.z) {
-                        s.h[idx] = s.h[idx].max(hgt);
-                    }
-                }
-            }
-        }
-        s
-    }
-    fn cell(&self, x: f64, z: f64) -> Option<usize> {
-        let i = ((x - self.x0) / CELL).floor();
-        let k = ((z - self.z0) / CELL).floor();
-        (i >= 0.0 && k >= 0.0 && (i as usize) < self.n && (k as usize) < self.n)
-            .then(|| k as usize * self.n + i as usize)
-    }
-    fn at(&self, x: f64, z: f64) -> f64 {
-        self.cell(x, z).map_or(0.0, |i| self.h[i])
+/// Normalised script time of instant `t` (seconds) in a sequence lasting `duration` seconds,
+/// for a script that needs `script_len` seconds: `t / duration`, or for a shorter sequence the
+/// middle `duration / script_len` of the script at its own pace (so the motion never speeds up).
+pub fn script_time(t: f64, duration: f64, script_len: f64) -> f64 {
+    if duration >= script_len {
+        (t / duration.max(1e-9)).clamp(0.0, 1.0)
+    } else {
+        (0.5 + (t - 0.5 * duration) / script_len).clamp(0.0, 1.0)
     }
 }
 
-/// Simulates `n` frames at 30 fps of `body` (shape `betas`) doing `action` with `model` on `rig`.
+/// Simulates `n` frames at 30 fps (a sequence of `(n − 1) / 30` s) of `body` (shape `betas`)
+/// doing `action` with `model` on `rig`: [`simulate_at`] at every 30 fps instant.
 pub fn simulate(
     body: &Body,
     betas: &[f64],
@@ -206,157 +122,396 @@ pub fn simulate(
     if n == 0 {
         return Err(SynthError::Arg("a motion needs at least one frame".into()));
     }
-    let beh = behaviour(&model.name, action)?;
-    let info = ObjectInfo::new(model);
-    let skel = Skeleton::new(body, betas)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let psi: f64 = rng.random_range(-45.0f64..45.0).to_radians();
-    let (dx, dz): (f64, f64) = (rng.random_range(-0.15..0.15), rng.random_range(-0.15..0.15));
-    let walks = matches!(beh, Behaviour::TwoHands { walk, .. } if walk > 0.0)
-        || matches!(beh, Behaviour::Slide { dist, foot: false, .. } if dist > 0.0);
-    let z_start = if walks { 0.35 } else { 0.15 };
-    let place = Rigid { r: yaw(psi), t: Vector3::new(dx, 0.0, z_start + dz) };
-    let w = rig.stage.compose(&place);
-    let g = gravity();
-    let root = w.r * Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
-    // Standing pelvis height above the soles.
-    let mut p0 = BodyParams::zeros(body);
-    p0.betas = betas.iter().copied().take(body.num_betas).collect();
-    let rest = body.forward(&p0).map_err(|e| SynthError::Other(format!("body forward: {e}")))?;
-    let min_y = rest.vertices.iter().map(|v| v[1]).fold(f64::MAX, f64::min);
-    let pelvis_h = skel.rest[0].y - min_y;
-    let obj_mesh = &model.simplified.mesh;
-    let mut frames = Vec::with_capacity(n);
-    for i in 0..n {
-        let t = i as f64 / MOTION_FPS;
-        let s = if n > 1 { i as f64 / (n - 1) as f64 } else { 0.0 };
-        let key = script::key(beh, &info, s, t);
-        let mut pose = key.posture.pose(&rotation::log(&root));
-        let pelvis_l = Vector3::new(key.pelvis_xz[0], -pelvis_h, key.pelvis_xz[1]);
-        let mut trans = w.apply(&pelvis_l) - skel.rest[0];
-        let fk = skel.fk(&pose, &trans);
-        let mut object = match key.object {
-            script::ObjectMotion::Free { r, t } => Rigid { r: w.r * r, t: w.apply(&t) },
-            script::ObjectMotion::OnBack => {
-                let off = Matrix3::new(-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0);
-                let r9 = fk.rot[j::SPINE3];
-                let d = Vector3::new(0.0, -0.36, -(0.10 + info.depth / 2.0 + 0.01));
-                Rigid { r: r9 * off, t: fk.pos[j::SPINE3] + r9 * (d - off * info.centre) }
-            }
-        };
-        // Rest on the floor (and on the seat when sitting): lift so no vertex is below support.
-        let support =
-            key.supports.then(|| Support::new(obj_mesh, &object, &rig.stage, info.seat_h));
-        let params = |pose: &[f64], trans: &Vector3<f64>| BodyParams {
-            pose: pose.to_vec(),
-            betas: p0.betas.clone(),
-            trans: [trans.x, trans.y, trans.z],
-        };
-        let posed =
-            body.forward(&params(&pose, &trans)).map_err(|e| SynthError::Other(e.to_string()))?;
-        let inv_stage = rig.stage.inverse();
-        let mut lift = f64::MIN;
-        for v in &posed.vertices {
-            let p = Vector3::from(*v);
-            let h = CAMERA_HEIGHT - g.dot(&p);
-            let sup = support.as_ref().map_or(0.0, |s| {
-                let q = inv_stage.apply(&p);
-                s.at(q.x, q.z)
-            });
-            lift = lift.max(sup - h);
-        }
-        trans -= g * lift;
-        if let script::ObjectMotion::OnBack = key.object {
-            object.t -= g * lift;
-        }
-        // Contacts by IK.
-        let fk = skel.fk(&pose, &trans);
-        let mut residual = Vector3::zeros();
-        let mut n_full = 0;
-        for c in &key.contacts {
-            if c.weight <= 1e-6 {
-                continue;
-            }
-            let (eff, dofs, off) = match c.effector {
-                Effector::LeftHand => (j::L_HAND, arm_dofs(true), 0.04),
-                Effector::RightHand => (j::R_HAND, arm_dofs(false), 0.04),
-                Effector::RightFoot => (j::R_FOOT, leg_dofs(false), 0.03),
-            };
-            let target = object.apply(&(c.point + c.normal * off));
-            let e0 = fk.pos[eff];
-            let goal = e0 + (target - e0) * c.weight;
-            solve_ik(&skel, &mut pose, &trans, eff, &goal, &dofs, 40);
-            if c.weight > 0.999 {
-                residual += skel.fk(&pose, &trans).pos[eff] - target;
-                n_full += 1;
-            }
-        }
-        if key.carried && n_full > 0 {
-            // Blend the correction in with the lift so the object never jumps.
-            let l = key.lift_amount;
-            object.t += residual / n_full as f64 * script::ramp(l, 0.0, 0.5);
-        }
-        let p = params(&pose, &trans);
-        let posed = body.forward(&p).map_err(|e| SynthError::Other(e.to_string()))?;
-        let on_floor = !key.carried && key.object != script::ObjectMotion::OnBack;
-        push_out(&mut object, obj_mesh, &posed.vertices, on_floor, &g)?;
-        frames.push(MotionFrame { params: p, object });
-    }
-    Ok(frames)
+    let times: Vec<f64> = (0..n).map(|i| i as f64 / MOTION_FPS).collect();
+    simulate_at(body, betas, model, action, rig, (n - 1) as f64 / MOTION_FPS, &times, seed)
 }
 
-/// Moves `object` so no body vertex is more than [`MAX_PENETRATION`] inside it (floor objects
-/// are never pushed into the floor); returns the displacement applied.
-fn push_out(
-    object: &mut Rigid,
-    mesh: &TriMesh,
-    body: &[[f64; 3]],
-    on_floor: bool,
-    g: &Vector3<f64>,
-) -> Result<Vector3<f64>> {
-    let world = mesh.transformed(object);
-    let index =
-        MeshIndex::new(&world).map_err(|e| SynthError::Other(format!("object index: {e}")))?;
-    let world_centre = {
-        let (lo, hi) = world.bounds();
-        Vector3::new(
-            (lo[0] + hi[0]) as f64 / 2.0,
-            (lo[1] + hi[1]) as f64 / 2.0,
-            (lo[2] + hi[2]) as f64 / 2.0,
-        )
-    };
-    let mut shift = Vector3::zeros();
-    for _ in 0..12 {
-        let pts: Vec<[f32; 3]> = body
+/// The motion of a sequence lasting `duration` seconds, evaluated only at `times` (seconds from
+/// its start, any order, each in `[0, duration]`). Deterministic: the frame at an instant
+/// depends only on the inputs and that instant, so it equals [`simulate`]'s 30 fps frame there.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_at(
+    body: &Body,
+    betas: &[f64],
+    model: &ObjectModel,
+    action: &str,
+    rig: &Rig,
+    duration: f64,
+    times: &[f64],
+    seed: u64,
+) -> Result<Vec<MotionFrame>> {
+    if !duration.is_finite() || duration < 0.0 {
+        return Err(SynthError::Arg(format!("motion duration {duration} s is not ≥ 0")));
+    }
+    if let Some(t) = times.iter().find(|t| !(0.0..=duration + 1e-9).contains(*t)) {
+        return Err(SynthError::Arg(format!("motion instant {t} s is outside [0, {duration}] s")));
+    }
+    let ctx = Ctx::new(body, betas, model, action, rig, seed)?;
+    let len = ctx.beh.script_len();
+    times.iter().map(|&t| ctx.instant(script_time(t, duration, len), t)).collect()
+}
+
+/// Everything fixed over a sequence.
+pub(crate) struct Ctx<'a> {
+    skel: Skeleton,
+    skin: skin::Skinner<'a>,
+    betas: Vec<f64>,
+    beh: Behaviour,
+    info: ObjectInfo,
+    dims: BodyDims,
+    plan: script::Plan,
+    collider: Collider,
+    support: Option<Support>,
+    /// Whether a vertex can rest on a seat (pelvis and thighs).
+    seated: Vec<bool>,
+    /// Whether a vertex belongs to an arm.
+    arm: Vec<bool>,
+    /// `L` → k1 world.
+    w: Rigid,
+    /// Root axis-angle of the standing body in `L`.
+    root: Vector3<f64>,
+}
+
+/// A solved instant in `L`.
+pub(crate) struct Solved {
+    pose: Vec<f64>,
+    trans: Vector3<f64>,
+    object: Rigid,
+    verts: Vec<[f64; 3]>,
+}
+
+impl<'a> Ctx<'a> {
+    fn new(
+        body: &'a Body,
+        betas: &[f64],
+        model: &ObjectModel,
+        action: &str,
+        rig: &Rig,
+        seed: u64,
+    ) -> Result<Ctx<'a>> {
+        let beh = behaviour(&model.name, action)?;
+        let info = ObjectInfo::new(model);
+        let skel = Skeleton::new(body, betas)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let psi: f64 = rng.random_range(-45.0f64..45.0).to_radians();
+        let (dx, dz): (f64, f64) = (rng.random_range(-0.15..0.15), rng.random_range(-0.15..0.15));
+        let walks = matches!(beh, Behaviour::TwoHands { walk, .. } if walk > 0.0)
+            || matches!(beh, Behaviour::Slide { dist, foot: false, .. } if dist > 0.0);
+        let z_start = if walks { 0.35 } else { 0.15 };
+        let place = Rigid { r: yaw(psi), t: Vector3::new(dx, 0.0, z_start + dz) };
+        let dominant: Vec<usize> = body
+            .weights
             .iter()
-            .map(|v| [(v[0] - shift.x) as f32, (v[1] - shift.y) as f32, (v[2] - shift.z) as f32])
+            .map(|w| w.iter().fold((0u16, f64::MIN), |a, b| if b.1 > a.1 { *b } else { a }).0)
+            .map(|k| k as usize)
             .collect();
-        let sd = index.signed_distance_many(&pts);
-        let (k, d) = sd
-            .iter()
-            .enumerate()
-            .fold((0, f32::MAX), |a, (i, &d)| if d < a.1 { (i, d) } else { a });
-        if d >= -MAX_PENETRATION * 0.75 {
-            break;
+        let mut ctx = Ctx {
+            skin: skin::Skinner::new(body, betas, &skel),
+            skel,
+            betas: betas.iter().copied().take(body.num_betas).collect(),
+            beh,
+            info,
+            dims: BodyDims {
+                pelvis_h: 0.0,
+                shoulder: [Vector3::zeros(); 2],
+                arm: 0.0,
+                ankle_h: 0.0,
+                toe_h: 0.0,
+                feet: [0.0, 0.0],
+                arm_r: [0.0, 0.0],
+                palm_r: 0.0,
+                front: Vec::new(),
+                right: Vec::new(),
+                back: Vec::new(),
+                spine3: Vector3::zeros(),
+            },
+            plan: script::Plan::default(),
+            collider: Collider::new(&model.simplified.mesh)?,
+            support: matches!(beh, Behaviour::Sit { .. })
+                .then(|| Support::new(&model.simplified.mesh, ObjectInfo::new(model).seat_h)),
+            seated: dominant.iter().map(|&k| k <= j::R_HIP).collect(),
+            arm: dominant.iter().map(|&k| info::is_arm(k)).collect(),
+            w: rig.stage.compose(&place),
+            root: rotation::log(&Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0)),
+        };
+        ctx.dims = ctx.measure()?;
+        let zero = vec![0.0; 72];
+        let rest = ctx.vertices(&zero, &Vector3::zeros())?;
+        let [ru, rf, rp] = arm_radii(&rest, &ctx.skel, &dominant);
+        ctx.dims.arm_r = [ru, rf];
+        ctx.dims.palm_r = rp;
+        ctx.plan = ctx.make_plan();
+        Ok(ctx)
+    }
+
+    /// Posed vertices in `L`.
+    fn vertices(&self, pose: &[f64], trans: &Vector3<f64>) -> Result<Vec<[f64; 3]>> {
+        Ok(self.skin.skin(pose, &self.skel.fk(pose, trans)))
+    }
+
+    /// How far to raise the body so no vertex is below the floor or (with `seat`) the seat.
+    fn lift(&self, verts: &[[f64; 3]], seat: Option<&Rigid>) -> f64 {
+        let inv = seat.map(|o| o.inverse());
+        let mut lift = f64::MIN;
+        for (k, v) in verts.iter().enumerate() {
+            let h = -v[1];
+            let sup = match (&inv, &self.support) {
+                (Some(inv), Some(s)) if self.seated[k] => {
+                    let q = inv.apply(&Vector3::from(*v));
+                    s.at(q.x, q.z)
+                }
+                _ => 0.0,
+            };
+            lift = lift.max(sup - h);
         }
-        let cp = index.closest(pts[k]).point;
-        let dir =
-            Vector3::new(pts[k][0] - cp[0], pts[k][1] - cp[1], pts[k][2] - cp[2]).map(|x| x as f64);
-        let mut m = dir * ((-d as f64 + 0.003) / (-d as f64).max(1e-6));
-        if on_floor && g.dot(&m) > 0.0 {
-            // Never push a floor object into the floor: slide it away from the vertex instead.
-            let need = m.norm();
-            m -= g * g.dot(&m);
-            if m.norm() < 0.5 * need {
-                let c = world_centre - Vector3::from(body[k]);
-                let hz = c - g * g.dot(&c);
-                m = hz.normalize() * need;
+        lift
+    }
+
+    /// The object pose of `key` for the body pose `pose, trans`.
+    fn object_pose(&self, key: &Key, pose: &[f64], trans: &Vector3<f64>) -> Rigid {
+        match key.object {
+            ObjectMotion::Free { r, t } => Rigid { r, t },
+            ObjectMotion::OnBack => {
+                let fk = self.skel.fk(pose, trans);
+                let off = Matrix3::new(-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0);
+                let r9 = fk.rot[j::SPINE3];
+                let d = Vector3::new(0.0, -0.36, -self.plan.back);
+                Rigid { r: r9 * off, t: fk.pos[j::SPINE3] + r9 * (d - off * self.info.centre) }
             }
         }
-        shift += m;
     }
-    object.t += shift;
-    Ok(shift)
+
+    /// Solves the contacts of `key` by IK on `pose` (the arms, the foot with its
+    /// leg); returns the mean offset of the held hands from their points (for a carried object).
+    fn reach(
+        &self,
+        key: &Key,
+        object: &Rigid,
+        pose: &mut [f64],
+        trans: &Vector3<f64>,
+        free: &[Vector3<f64>],
+    ) -> Vector3<f64> {
+        let mut hands = Vec::new();
+        let mut dofs = Vec::new();
+        let mut mu = Vec::new();
+        let mut points = Vec::new();
+        let mut axes = Vec::new();
+        let up = -Vector3::y();
+        for c in key.contacts.iter().filter(|c| c.weight > 1e-6) {
+            let (eff, off) = self.contact_joint(c.effector);
+            let n = object.r * c.normal;
+            let g = object.apply(&c.point) + n * off;
+            let f = free[eff];
+            let bulge = (std::f64::consts::PI * c.weight).sin();
+            // The hands' approach arcs out of the surface (the foot's posture already lifts it).
+            let arc = if c.effector == Effector::RightFoot {
+                Vector3::zeros()
+            } else {
+                n * 0.10 + up * 0.03
+            };
+            let target = f + (g - f) * c.weight + arc * bulge;
+            let goal = Goal { effector: eff, target };
+            if c.effector == Effector::RightFoot {
+                // The posture brings the toes to the contact; the IK corrects, mostly with the
+                // hip's flexion (the knee, ankle and the hip's other axes are stiff).
+                let mut d = leg_dofs(false).to_vec();
+                d.extend([limited(j::R_ANKLE, 0), limited(j::R_ANKLE, 2)]);
+                let mu = [0.05, 0.1, 0.1, 0.2, 0.02, 0.05];
+                // The sole keeps its angle to the surface while pushing.
+                let axes: Vec<AxisGoal> = (c.palm != Vector3::zeros())
+                    .then(|| AxisGoal { joint: eff, axis: c.palm, dir: n, weight: 0.1 * c.weight })
+                    .into_iter()
+                    .collect();
+                solve_ik_goals(&self.skel, pose, trans, &[goal], &d, &mu, 40, None, &axes);
+            } else {
+                hands.push(goal);
+                let left = c.effector == Effector::LeftHand;
+                dofs.extend(arm_dofs(left));
+                mu.extend([0.005; 4]);
+                let (sh, el, wr) = if left {
+                    (j::L_SHOULDER, j::L_ELBOW, j::L_WRIST)
+                } else {
+                    (j::R_SHOULDER, j::R_ELBOW, j::R_WRIST)
+                };
+                if c.palm != Vector3::zeros() {
+                    // Keep the hand's grip on the surface: its palm axis along the normal.
+                    let wrist = if left { j::L_WRIST } else { j::R_WRIST };
+                    dofs.extend((0..3).map(|k| limited(wrist, k)));
+                    mu.extend([0.005; 3]);
+                    axes.push(AxisGoal {
+                        joint: eff,
+                        axis: c.palm,
+                        dir: n,
+                        weight: 0.01 * c.weight,
+                    });
+                }
+                let [ru, rf] = self.dims.arm_r;
+                points.extend([
+                    (sh, el, 0.5, ru),
+                    (el, wr, 0.0, rf),
+                    (el, wr, 0.5, rf),
+                    (el, wr, 1.0, rf),
+                ]);
+            }
+        }
+        if hands.is_empty() {
+            return Vector3::zeros();
+        }
+        let sd = |p: &Vector3<f64>| self.collider.sd_grad(object, p);
+        let avoid = Avoid { points, margin: 0.008, sd: &sd };
+        solve_ik_goals(&self.skel, pose, trans, &hands, &dofs, &mu, 100, Some(&avoid), &axes);
+        let fk = self.skel.fk(pose, trans);
+        let held: Vec<Vector3<f64>> = key
+            .contacts
+            .iter()
+            .filter(|c| c.weight > 0.999 && c.effector != Effector::RightFoot)
+            .map(|c| {
+                let (eff, off) = self.contact_joint(c.effector);
+                fk.pos[eff] - (object.apply(&c.point) + object.r * c.normal * off)
+            })
+            .collect();
+        if held.is_empty() {
+            Vector3::zeros()
+        } else {
+            held.iter().sum::<Vector3<f64>>() / held.len() as f64
+        }
+    }
+
+    /// Solves one instant in `L` from the key at normalised time `s` and time `t` (seconds).
+    pub(crate) fn solve(&self, s: f64, t: f64) -> Result<(Key, Solved)> {
+        self.solve_with(script::key(self.beh, &self.plan, &self.info, s, t))
+    }
+
+    /// Solves one instant in `L` from `key`.
+    pub(crate) fn solve_with(&self, key: Key) -> Result<(Key, Solved)> {
+        let mut key = key;
+        if let (Some((full, least)), ObjectMotion::Free { r, t }) = (key.reach_bend, key.object) {
+            key.posture = self.bend_to_reach(&key, full, least, &Rigid { r, t });
+        }
+        let mut pose = key.posture.pose(&self.root);
+        let mut trans = self.place(&self.dims, &pose, key.pelvis_xz, key.anchor_feet);
+        let verts = self.vertices(&pose, &trans)?;
+        let mut object = self.object_pose(&key, &pose, &trans);
+        trans.y -= self.lift(&verts, key.supports.then_some(&object));
+        if key.object == ObjectMotion::OnBack {
+            object = self.object_pose(&key, &pose, &trans);
+        }
+        let free = self.skel.fk(&pose, &trans).pos;
+        let off = self.reach(&key, &object, &mut pose, &trans, &free);
+        if key.carried {
+            // The object follows the hands (blended in as it leaves its support).
+            object.t += off * script::ramp(key.lift_amount, 0.0, 0.15);
+        }
+        let mut verts = self.vertices(&pose, &trans)?;
+        for _ in 0..4 {
+            if !key.carried {
+                break;
+            }
+            let Some(d) = self.collider.deepest(&object, &verts, -(MAX_PENETRATION as f64)) else {
+                break;
+            };
+            let mut m = d.out * (-d.depth + 0.002);
+            if m.y > 0.0 && object.r[(1, 1)] > 0.999 {
+                m.y = m.y.min((-object.t.y).max(0.0)); // an upright object stops at the floor
+            }
+            object.t += m;
+            self.reach(&key, &object, &mut pose, &trans, &free);
+            verts = self.vertices(&pose, &trans)?;
+        }
+        Ok((key, Solved { pose, trans, object, verts }))
+    }
+
+    /// The key's posture bent by the least fraction of `full` (at least `least`) that brings
+    /// the hands' targets on `object` within reach of the shoulders.
+    fn bend_to_reach(&self, key: &Key, full: script::Bend, least: f64, object: &Rigid) -> Posture {
+        let targets: Vec<(usize, Vector3<f64>)> = key
+            .contacts
+            .iter()
+            .filter(|c| c.effector != Effector::RightFoot)
+            .map(|c| {
+                let (k, off) = self.contact_joint(c.effector);
+                let sh = if k == j::L_HAND { j::L_SHOULDER } else { j::R_SHOULDER };
+                (sh, object.apply(&c.point) + object.r * c.normal * off)
+            })
+            .collect();
+        let posture = |k: f64| script::bend(&key.posture, full.scaled(k));
+        let reaches = |k: f64| {
+            let pose = posture(k).pose(&self.root);
+            let f =
+                self.skel.fk(&pose, &self.place(&self.dims, &pose, key.pelvis_xz, key.anchor_feet));
+            targets.iter().all(|(sh, p)| (p - f.pos[*sh]).norm() <= HOLD_REACH * self.dims.arm)
+        };
+        if targets.is_empty() || reaches(least) {
+            return posture(least);
+        }
+        if !reaches(1.0) {
+            return posture(1.0);
+        }
+        // Bisection for the least bend that reaches (reach grows with the bend here).
+        let (mut lo, mut hi) = (least, 1.0);
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            if reaches(mid) { hi = mid } else { lo = mid }
+        }
+        posture(hi)
+    }
+
+    /// The joint an effector drives and its distance from the surface it touches, metres.
+    pub(crate) fn contact_joint(&self, e: Effector) -> (usize, f64) {
+        match e {
+            Effector::LeftHand => (j::L_HAND, self.dims.palm_r + PALM_GAP),
+            Effector::RightHand => (j::R_HAND, self.dims.palm_r + PALM_GAP),
+            Effector::RightFoot => (j::R_FOOT, FOOT_OFFSET),
+        }
+    }
+
+    /// The frame at normalised time `s` and time `t`, in the k1 world.
+    fn instant(&self, s: f64, t: f64) -> Result<MotionFrame> {
+        let (key, sol) = self.solve(s, t)?;
+        let mut pose = sol.pose;
+        let root =
+            rotation::log(&(self.w.r * rotation::exp(&Vector3::new(pose[0], pose[1], pose[2]))));
+        pose[..3].copy_from_slice(root.as_slice());
+        let rest = self.skel.rest[j::PELVIS];
+        let trans = self.w.r * (rest + sol.trans) + self.w.t - rest;
+        Ok(MotionFrame {
+            params: BodyParams { pose, betas: self.betas.clone(), trans: trans.into() },
+            object: self.w.compose(&sol.object),
+            contacts: key
+                .contacts
+                .iter()
+                .map(|c| HeldContact {
+                    effector: c.effector,
+                    joint: self.contact_joint(c.effector).0,
+                    point: c.point,
+                    weight: c.weight,
+                })
+                .collect(),
+        })
+    }
+}
+
+/// The body's largest distance from the upper-arm, forearm and palm (wrist → palm joint) bones:
+/// their vertices' distance to the bone segment in the shaped rest pose `rest`, over vertices
+/// beside the segment (not beyond its ends: fingers), metres.
+fn arm_radii(rest: &[[f64; 3]], skel: &Skeleton, dominant: &[usize]) -> [f64; 3] {
+    let mut r = [0.0f64; 3];
+    for (v, &k) in dominant.iter().enumerate() {
+        let (i, a, b) = match k {
+            j::L_SHOULDER | j::R_SHOULDER | j::L_ELBOW | j::R_ELBOW => {
+                ((k - j::L_SHOULDER) / 2, k, k + 2)
+            }
+            j::L_WRIST | j::R_WRIST => (2, k, k + 2),
+            _ => continue,
+        };
+        let (pa, pb, p) = (skel.rest[a], skel.rest[b], Vector3::from(rest[v]));
+        let d = pb - pa;
+        let t = (p - pa).dot(&d) / d.norm_squared();
+        if (0.0..=1.0).contains(&t) {
+            r[i] = r[i].max((p - (pa + d * t)).norm());
+        }
+    }
+    r
 }
 
 #[cfg(test)]

@@ -1,13 +1,20 @@
-//! Scripted interactions: what the person and the object do over a sequence, as smooth
-//! functions of the normalised time `s ∈ [0, 1]`.
+//! Scripted interactions: what the person and the object do over a sequence, as continuous
+//! functions of the normalised time `s ∈ [0, 1]` (and of the time `t` in seconds for periodic
+//! motions), given the sequence's [`Plan`] (where the object rests and is held, where the hands
+//! go, how far the person bends; see `plan.rs`).
 //!
 //! Everything here is in the person's starting frame `L` (y down, the person faces −z, left is
 //! +x, feet at the origin on the floor). The simulator ([`super::simulate`]) turns a [`Key`] into
 //! a full-body pose by IK and places everything in the world.
+//!
+//! Phases of a two- or one-hand manipulation (fractions of its 6 s script): bend (0–0.18) and
+//! reach (0.07–0.20), lift (0.21–0.42), hold or walk (0.42–0.58), put down (0.58–0.79), release
+//! (0.80–0.90), stand up (0.82–1).
 
 use super::ObjectInfo;
 use crate::error::{Result, SynthError};
 use crate::skeleton::Posture;
+use behave_geom::Rigid;
 use nalgebra::{Matrix3, Vector3};
 
 /// Smoothstep from 0 at `a` to 1 at `b` (C¹, flat ends).
@@ -43,13 +50,21 @@ pub struct Contact {
     pub normal: Vector3<f64>,
     /// Blend weight in `[0, 1]` (1 = the effector is on the point).
     pub weight: f64,
+    /// The holding joint's local axis that faces the surface (its normal along it, kept while
+    /// held so the hand does not turn on the object), or zero for none.
+    pub palm: Vector3<f64>,
 }
 
 /// How the object moves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ObjectMotion {
     /// Rigid pose in `L`: `x_L = r x_template + t`.
-    Free { r: Matrix3<f64>, t: Vector3<f64> },
+    Free {
+        /// Rotation template → `L`.
+        r: Matrix3<f64>,
+        /// Translation, metres.
+        t: Vector3<f64>,
+    },
     /// Worn on the back: fixed offset in the upper-spine (SMPL joint 9) frame.
     OnBack,
 }
@@ -57,8 +72,10 @@ pub enum ObjectMotion {
 /// Everything scripted at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Key {
-    /// Pelvis horizontal position in `L` (x, z), metres.
+    /// Horizontal position (x, z) in `L` of the feet (`anchor_feet`) or of the pelvis, metres.
     pub pelvis_xz: [f64; 2],
+    /// Whether `pelvis_xz` places the feet (the pelvis moves as the legs bend) or the pelvis.
+    pub anchor_feet: bool,
     /// Body posture before IK.
     pub posture: Posture,
     /// Object pose.
@@ -67,29 +84,128 @@ pub struct Key {
     pub contacts: Vec<Contact>,
     /// Whether the object supports the body from below (sitting).
     pub supports: bool,
-    /// Whether the contacts carry the object (it may be shifted onto the hands).
+    /// Whether the hands carry the object (it follows them and is kept out of the body).
     pub carried: bool,
     /// How far the carry has progressed, `[0, 1]` (0 = object still resting).
     pub lift_amount: f64,
+    /// While lifting or putting down: `(full, least)`: the solver adds the least fraction (at
+    /// least `least`) of the bend `full` that keeps the hands' targets within reach.
+    pub reach_bend: Option<(Bend, f64)>,
+}
+
+/// How far the person bends down: `squat` (hips and knees, pelvis down) and `stoop` (pelvis
+/// and spine forward, legs nearly straight), each in `[0, 1]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Bend {
+    /// Squat depth.
+    pub squat: f64,
+    /// Stoop depth.
+    pub stoop: f64,
+}
+
+impl Bend {
+    /// Both amounts scaled by `k`.
+    pub fn scaled(&self, k: f64) -> Bend {
+        Bend { squat: self.squat * k, stoop: self.stoop * k }
+    }
+}
+
+/// The per-sequence layout of an interaction (all in `L`, pelvis/feet at the origin).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Object pose resting on the floor at the start.
+    pub rest: Rigid,
+    /// Object pose while held (before walking).
+    pub hold: Rigid,
+    /// Contact points and normals (template frame; weights are set by the script).
+    pub contacts: Vec<Contact>,
+    /// The bend that reaches the contacts with the object at `rest`.
+    pub bend: Bend,
+    /// Sitting: the pelvis z when seated (the knees clear the seat's front edge).
+    pub seat: f64,
+    /// Worn on the back: distance of the object's back-facing side behind the upper spine.
+    pub back: f64,
+    /// Pushing with the foot: right hip and knee flexion that put the toes on the contact when
+    /// the push starts and when it ends, radians.
+    pub foot: [[f64; 2]; 2],
+}
+
+impl Default for Plan {
+    fn default() -> Plan {
+        Plan {
+            rest: Rigid::identity(),
+            hold: Rigid::identity(),
+            contacts: Vec::new(),
+            bend: Bend::default(),
+            seat: 0.0,
+            back: 0.0,
+            foot: [[0.0; 2]; 2],
+        }
+    }
 }
 
 /// The behaviours every BEHAVE action maps to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Behaviour {
     /// Two hands on the sides; lift, optionally walk (`walk` metres), hug close, or play.
-    TwoHands { walk: f64, hug: bool, play: bool, start_lifted: bool },
+    TwoHands {
+        /// Distance walked while carrying, metres.
+        walk: f64,
+        /// Held against the chest.
+        hug: bool,
+        /// Moved around in front of the body (ball play).
+        play: bool,
+        /// Held from the first instant (never on the floor).
+        start_lifted: bool,
+    },
     /// One hand on the handle; carry at the right side.
     OneHand,
     /// Hands (or the right foot) on the near face; the object slides as the person walks.
-    Slide { dist: f64, foot: bool, one_hand: bool },
+    Slide {
+        /// Distance the object slides, metres (negative: pulled toward the person).
+        dist: f64,
+        /// Pushed with the right foot.
+        foot: bool,
+        /// One hand on the handle (dragging furniture).
+        one_hand: bool,
+    },
     /// Sit on the object (`cycles` sit-downs).
-    Sit { cycles: u32 },
+    Sit {
+        /// Number of sit-downs.
+        cycles: u32,
+    },
     /// Backpack worn on the back.
     Back,
     /// Hands on top, leaning on the object.
     Lean,
     /// Object on the floor nearby, free arm motion.
     Free,
+}
+
+impl Behaviour {
+    /// Seconds the script needs at its natural pace; a shorter sequence shows the middle of it
+    /// at that pace ([`super::script_time`]).
+    pub fn script_len(&self) -> f64 {
+        match self {
+            Behaviour::TwoHands { start_lifted: true, .. } => 3.0,
+            Behaviour::TwoHands { .. } | Behaviour::OneHand => 6.0,
+            Behaviour::Slide { .. } => 5.0,
+            Behaviour::Sit { cycles } => 3.5 * (*cycles).max(1) as f64,
+            Behaviour::Lean => 4.0,
+            Behaviour::Back | Behaviour::Free => 3.0,
+        }
+    }
+
+    /// Whether the script puts a hand on the object.
+    pub fn uses_hands(&self) -> bool {
+        !matches!(
+            self,
+            Behaviour::Sit { .. }
+                | Behaviour::Back
+                | Behaviour::Free
+                | Behaviour::Slide { foot: true, .. }
+        )
+    }
 }
 
 /// The actions of BEHAVE's sequence names this simulator scripts.
@@ -135,7 +251,7 @@ pub fn behaviour(obj: &str, action: &str) -> Result<Behaviour> {
         "typing" => Behaviour::TwoHands { walk: 0.0, hug: false, play: false, start_lifted: true },
         "push" => Behaviour::Slide { dist: 0.6, foot: false, one_hand: false },
         "pull" => Behaviour::Slide { dist: -0.6, foot: false, one_hand: false },
-        "pushfoot" => Behaviour::Slide { dist: 0.3, foot: true, one_hand: false },
+        "pushfoot" => Behaviour::Slide { dist: 0.15, foot: true, one_hand: false },
         "hand" if big => Behaviour::Slide { dist: 0.4, foot: false, one_hand: true },
         "hand" => Behaviour::OneHand,
         "sit" => Behaviour::Sit { cycles: 1 },
@@ -152,172 +268,117 @@ pub fn behaviour(obj: &str, action: &str) -> Result<Behaviour> {
     })
 }
 
-fn yaw(a: f64) -> Matrix3<f64> {
-    // Rotation about the (down-pointing) y axis.
-    let (s, c) = a.sin_cos();
-    Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
+/// Rotation about the (down-pointing) y axis.
+pub fn yaw(a: f64) -> Matrix3<f64> {
+    super::yaw(a)
 }
 
-/// Posture of a squat of depth `a ∈ [0, 1]` (hips and knees bend, torso leans forward).
-fn squat(base: &Posture, a: f64) -> Posture {
+/// `base` bent by `b` (see [`Bend`]); angles stay within the joint limits.
+pub fn bend(base: &Posture, b: Bend) -> Posture {
     let mut p = *base;
-    p.hip_flex = [1.15 * a; 2];
-    p.knee_flex = [1.5 * a; 2];
-    p.ankle_flex = [0.45 * a; 2];
-    p.spine_flex += 0.75 * a;
+    let (a, st) = (b.squat, b.stoop);
+    p.pelvis_pitch += 1.0 * st;
+    for k in 0..2 {
+        p.hip_flex[k] = (p.hip_flex[k] + 1.6 * a + 1.0 * st).min(2.05);
+        p.knee_flex[k] += 2.3 * a + 0.15 * st;
+        p.ankle_flex[k] += 1.0 * a;
+    }
+    p.spine_flex += 0.3 * a + 0.65 * st;
+    p.head_flex -= 0.3 * st;
     p
 }
 
 /// Gait at phase `ph` (radians) with amplitude `amp ∈ [0, 1]`.
-fn gait(base: &Posture, ph: f64, amp: f64) -> Posture {
+pub(crate) fn gait(base: &Posture, ph: f64, amp: f64) -> Posture {
     let mut p = *base;
-    let sw = ph.sin() * 0.35 * amp;
-    p.hip_flex[0] += sw;
-    p.hip_flex[1] -= sw;
-    p.knee_flex[0] += (ph.sin().max(0.0)) * 0.5 * amp;
-    p.knee_flex[1] += ((-ph).sin().max(0.0)) * 0.5 * amp;
+    let sw = ph.sin() * 0.3 * amp;
+    p.hip_flex[0] = (p.hip_flex[0] + sw).clamp(-0.5, 2.05);
+    p.hip_flex[1] = (p.hip_flex[1] - sw).clamp(-0.5, 2.05);
+    p.knee_flex[0] += (ph.sin().max(0.0)) * 0.45 * amp;
+    p.knee_flex[1] += ((-ph).sin().max(0.0)) * 0.45 * amp;
     p
 }
 
-/// Squat depth needed to bring the hands to `h` metres above the floor.
-fn squat_for(h: f64) -> f64 {
-    ((0.80 - h) / 0.6).clamp(0.0, 1.0)
+fn with_weight(cs: &[Contact], w: f64) -> Vec<Contact> {
+    cs.iter().map(|c| Contact { weight: w, ..*c }).collect()
 }
 
-/// Evaluates `beh` at time `s` (normalised) and `t` (seconds) for object `o`.
-pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
+/// Evaluates `beh` at normalised time `s` and time `t` (seconds) with the sequence's `plan`.
+pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
     let stand = Posture::standing();
-    let ex = Vector3::x();
-    let up = -Vector3::y();
     let mut k = Key {
         pelvis_xz: [0.0, 0.0],
+        anchor_feet: true,
         posture: stand,
-        object: ObjectMotion::Free { r: Matrix3::identity(), t: Vector3::zeros() },
+        object: ObjectMotion::Free { r: plan.rest.r, t: plan.rest.t },
         contacts: Vec::new(),
         supports: false,
         carried: false,
         lift_amount: 0.0,
+        reach_bend: None,
     };
     let gait_phase = 2.0 * std::f64::consts::PI * t / 1.1;
     match beh {
-        Behaviour::TwoHands { walk, hug, play, start_lifted } => {
-            let (w, l) = if start_lifted {
-                (1.0, 1.0)
-            } else {
-                (bump(s, 0.05, 0.2, 0.85, 0.97), bump(s, 0.2, 0.38, 0.68, 0.85))
+        Behaviour::TwoHands { .. } | Behaviour::OneHand => {
+            let (walk, play, start_lifted) = match beh {
+                Behaviour::TwoHands { walk, play, start_lifted, .. } => (walk, play, start_lifted),
+                _ => (0.0, false, false),
             };
-            let target_h = if hug {
-                1.15
-            } else if start_lifted {
-                1.0
+            let (w, l, bw) = if start_lifted {
+                (1.0, 1.0, 0.0)
             } else {
-                0.95
+                let l = bump(s, 0.21, 0.42, 0.58, 0.79);
+                (bump(s, 0.07, 0.20, 0.80, 0.90), l, bump(s, 0.0, 0.18, 0.82, 1.0) * (1.0 - l))
             };
-            let lift = (target_h - o.grip_h).max(if o.big { 0.25 } else { 0.1 });
-            let lift = if o.big { lift.min(0.35) } else { lift };
-            let near = if hug { 0.10 } else { 0.40 };
-            let walked = walk * ramp(s, 0.38, 0.68);
-            let moving = bump(s, 0.36, 0.42, 0.64, 0.7) * (walk.abs() > 0.0) as i32 as f64;
-            let mut c =
-                Vector3::new(-o.centre.x, -l * lift, -(near + o.depth / 2.0) - o.centre.z - walked);
+            let walked = walk * ramp(s, 0.43, 0.57);
+            let moving = bump(s, 0.42, 0.46, 0.54, 0.58) * (walk.abs() > 0.0) as i32 as f64;
+            // Up first, then in toward the body, a few centimetres forward (away from the
+            // knees) on the way; the person stays bent as long as the object is low (the
+            // solver bends down to `reach_bend` as needed to keep it within the arms' reach).
+            let (v, h) = (ramp(l, 0.0, 0.8), ramp(l, 0.3, 1.0));
+            let (a, b) = (&plan.rest.t, &plan.hold.t);
+            let away = 0.06 * (std::f64::consts::PI * l).sin();
+            let mut c = Vector3::new(
+                a.x + (b.x - a.x) * h,
+                a.y + (b.y - a.y) * v,
+                a.z + (b.z - a.z) * h - away - walked,
+            );
             if play {
-                c += Vector3::new(0.12 * (2.0 * t).cos(), 0.10 * (2.0 * t).sin(), 0.0);
+                c += Vector3::new(0.10 * (2.0 * t).sin(), 0.06 * (1.0 - (2.0 * t).cos()), 0.0);
             }
-            k.object = ObjectMotion::Free { r: Matrix3::identity(), t: c };
+            k.object = ObjectMotion::Free { r: plan.hold.r, t: c };
             k.pelvis_xz = [0.0, -walked];
-            let a = squat_for(o.grip_h + l * lift)
-                * ramp(s.max(if start_lifted { 1.0 } else { 0.0 }), 0.0, 0.2);
-            k.posture = gait(&squat(&stand, a), gait_phase, moving);
-            let gy = o.grip_y;
-            k.contacts = vec![
-                Contact {
-                    effector: Effector::LeftHand,
-                    point: Vector3::new(o.hi.x, gy, o.centre.z),
-                    normal: ex,
-                    weight: w,
-                },
-                Contact {
-                    effector: Effector::RightHand,
-                    point: Vector3::new(o.lo.x, gy, o.centre.z),
-                    normal: -ex,
-                    weight: w,
-                },
-            ];
+            if l > 0.0 && l < 1.0 {
+                k.reach_bend = Some((plan.bend, bw));
+                k.posture = gait(&stand, gait_phase, moving);
+            } else {
+                k.posture = gait(&bend(&stand, plan.bend.scaled(bw)), gait_phase, moving);
+            }
+            k.contacts = with_weight(&plan.contacts, w);
             k.carried = l > 1e-6;
             k.lift_amount = l;
         }
-        Behaviour::OneHand => {
-            let w = bump(s, 0.05, 0.2, 0.85, 0.97);
-            let l = bump(s, 0.2, 0.38, 0.68, 0.85);
-            let lift = (0.72 - o.handle.y.abs()).max(0.08);
-            let r = yaw(std::f64::consts::FRAC_PI_2);
-            let hp = r * o.handle;
-            let t0 = Vector3::new(-0.32 - hp.x, -l * lift, -0.05 - hp.z);
-            k.object = ObjectMotion::Free { r, t: t0 };
-            let a = squat_for(o.handle.y.abs() + l * lift)
-                * ramp(s, 0.0, 0.2)
-                * (1.0 - ramp(s, 0.85, 1.0));
-            let mut p = squat(&stand, a);
-            p.spine_twist = -0.2 * a;
-            k.posture = p;
-            k.contacts = vec![Contact {
-                effector: Effector::RightHand,
-                point: o.handle,
-                normal: o.handle_n,
-                weight: w,
-            }];
-            k.carried = l > 1e-6;
-            k.lift_amount = l;
-        }
-        Behaviour::Slide { dist, foot, one_hand } => {
-            let w = bump(s, 0.05, 0.2, 0.85, 0.97);
-            let moved = dist * ramp(s, 0.25, 0.8);
-            let moving = bump(s, 0.22, 0.3, 0.75, 0.83) * (!foot) as i32 as f64;
-            let gap = if foot { 0.42 } else { 0.38 };
-            let base = if one_hand {
-                Vector3::new(-0.35 - o.centre.x, 0.0, -0.25 - o.centre.z)
+        Behaviour::Slide { dist, foot, .. } => {
+            let w = bump(s, 0.10, 0.24, 0.78, 0.90);
+            let bw = bump(s, 0.0, 0.22, 0.80, 1.0);
+            let moved = dist * ramp(s, 0.25, 0.78);
+            let moving = bump(s, 0.22, 0.30, 0.73, 0.81) * (!foot) as i32 as f64;
+            k.object = ObjectMotion::Free { r: plan.rest.r, t: plan.rest.t - Vector3::z() * moved };
+            let mut p = bend(&stand, plan.bend.scaled(bw));
+            if foot {
+                // The right leg swings forward toward the object before the IK places the toes.
+                let m = if dist != 0.0 { moved / dist } else { 0.0 };
+                let [a, b] = plan.foot;
+                p.hip_flex[1] += w * (a[0] + (b[0] - a[0]) * m);
+                p.knee_flex[1] += w * (a[1] + (b[1] - a[1]) * m);
+                // The pelvis (not the feet: one of them is on the object) leans into the push.
+                k.anchor_feet = false;
+                k.pelvis_xz = [0.0, -0.4 * moved];
             } else {
-                Vector3::new(-o.centre.x, 0.0, -(gap + o.depth / 2.0) - o.centre.z)
-            };
-            k.object =
-                ObjectMotion::Free { r: Matrix3::identity(), t: base - Vector3::z() * moved };
-            k.pelvis_xz = [0.0, if foot { 0.0 } else { -moved }];
-            let hy = -(o.height * 0.8).min(0.95);
-            let a = squat_for(-hy) * w;
-            k.posture = gait(&squat(&stand, a * 0.8), gait_phase, moving);
-            let ez = Vector3::z();
-            k.contacts = if foot {
-                let fy = -(o.height * 0.4).min(0.12);
-                vec![Contact {
-                    effector: Effector::RightFoot,
-                    point: Vector3::new(o.centre.x - 0.05, fy, o.hi.z),
-                    normal: ez,
-                    weight: w,
-                }]
-            } else if one_hand {
-                vec![Contact {
-                    effector: Effector::RightHand,
-                    point: o.handle,
-                    normal: o.handle_n,
-                    weight: w,
-                }]
-            } else {
-                let dx = (o.width * 0.3).min(0.2);
-                vec![
-                    Contact {
-                        effector: Effector::LeftHand,
-                        point: Vector3::new(o.centre.x + dx, hy, o.hi.z),
-                        normal: ez,
-                        weight: w,
-                    },
-                    Contact {
-                        effector: Effector::RightHand,
-                        point: Vector3::new(o.centre.x - dx, hy, o.hi.z),
-                        normal: ez,
-                        weight: w,
-                    },
-                ]
-            };
+                k.pelvis_xz = [0.0, -moved];
+            }
+            k.posture = gait(&p, gait_phase, moving);
+            k.contacts = with_weight(&plan.contacts, w);
         }
         Behaviour::Sit { cycles } => {
             let n = cycles as f64;
@@ -331,7 +392,8 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
             };
             k.object = ObjectMotion::Free { r: Matrix3::identity(), t: -o.centre };
             let front = -(o.depth / 2.0 + 0.12);
-            k.pelvis_xz = [0.0, front + (o.seat_z - o.centre.z + 0.04 - front) * sig];
+            k.anchor_feet = false;
+            k.pelvis_xz = [0.0, front + (plan.seat - front) * sig];
             let mut p = stand;
             p.hip_flex = [1.45 * sig; 2];
             p.knee_flex = [1.45 * sig; 2];
@@ -350,35 +412,10 @@ pub fn key(beh: Behaviour, o: &ObjectInfo, s: f64, t: f64) -> Key {
         }
         Behaviour::Lean => {
             let w = bump(s, 0.1, 0.3, 0.75, 0.92);
-            k.object = ObjectMotion::Free {
-                r: Matrix3::identity(),
-                t: Vector3::new(-o.centre.x, 0.0, -(0.42 + o.depth / 2.0) - o.centre.z),
-            };
-            let mut p = stand;
-            p.spine_flex = 0.55 * w;
-            p.hip_flex = [0.25 * w; 2];
-            k.posture = p;
-            let y = -o.height;
-            k.contacts = vec![
-                Contact {
-                    effector: Effector::LeftHand,
-                    point: Vector3::new(o.centre.x + 0.17, y, o.hi.z - 0.08),
-                    normal: up,
-                    weight: w,
-                },
-                Contact {
-                    effector: Effector::RightHand,
-                    point: Vector3::new(o.centre.x - 0.17, y, o.hi.z - 0.08),
-                    normal: up,
-                    weight: w,
-                },
-            ];
+            k.posture = bend(&stand, plan.bend.scaled(w));
+            k.contacts = with_weight(&plan.contacts, w);
         }
         Behaviour::Free => {
-            k.object = ObjectMotion::Free {
-                r: yaw(0.4),
-                t: Vector3::new(0.55 - o.centre.x, 0.0, -0.35 - o.centre.z),
-            };
             let mut p = stand;
             p.shoulder_down = [1.25 - 0.9 * bump(s, 0.2, 0.4, 0.6, 0.8), 1.25];
             p.elbow_flex = [0.25 + 0.8 * (3.0 * t).sin().abs() * bump(s, 0.2, 0.4, 0.6, 0.8), 0.25];
