@@ -3,7 +3,7 @@
 
 use crate::error::{Result, SynthError};
 use crate::landmarks::{LandmarkPoints, Landmarks};
-use crate::motion::{MOTION_FPS, MotionFrame, actions_for, behaviour, simulate, subject_betas};
+use crate::motion::{MotionFrame, actions_for, behaviour, simulate_at, subject_betas};
 use crate::objects::{self, ObjectModel, template_centre};
 use crate::render::{
     Drawable, OBJECT, PERSON, PixelRays, ROOM_COLOURS, RoomView, ViewBuffers, body_face_colours,
@@ -323,16 +323,18 @@ fn sequence(
     let body = load_body(cfg.body, gender)?;
     let betas: Vec<f64> = subject_betas(p.subject).into_iter().take(body.num_betas).collect();
     let rig = Rig::new(&p.date, cfg.width, cfg.height, cfg.distortion)?;
-    let step = MOTION_FPS / cfg.fps;
-    let n30 = (((cfg.frames - 1) as f64 * step).round() as usize) + 1;
+    // The motion is evaluated only at the written instants (the frame names' times).
+    let times: Vec<f64> = (0..cfg.frames).map(|fi| fi as f64 / cfg.fps).collect();
+    let duration = (cfg.frames - 1) as f64 / cfg.fps;
     let t = clock.start();
-    let motion = simulate(
+    let motion = simulate_at(
         &body,
         &betas,
         model,
         &p.action,
         &rig,
-        n30,
+        duration,
+        &times,
         frame_seed(cfg.seed, si, usize::MAX, 0),
     )?;
     clock.stop(Stage::Motion, t);
@@ -356,8 +358,8 @@ fn sequence(
         betas: m.params.betas.clone(),
         trans: m.params.trans,
     };
-    let times: Vec<String> =
-        (0..n30).map(|i| layout::frame_name(3.0 + i as f64 / MOTION_FPS)).collect();
+    // The "30 fps" parameter files hold the written frames (at --fps 30, BEHAVE's packing).
+    let times: Vec<String> = times.iter().map(|t| layout::frame_name(3.0 + t)).collect();
     w::write_smpl_fit_all(
         &seq_dir,
         &behave_data::write::SmplFitAll {
@@ -404,7 +406,7 @@ fn sequence(
             let r = if done || writer.failed() {
                 Ok(false)
             } else {
-                let m = &motion[((fi as f64 * step).round() as usize).min(n30 - 1)];
+                let m = &motion[fi];
                 let batch = writer.batch();
                 frame(cfg, &fp, si, fi, &scene, m, to_pose(m), smplh(m), clock, batch)
                     .map(|()| true)

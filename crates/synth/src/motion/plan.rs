@@ -165,17 +165,6 @@ impl Ctx<'_> {
             .targets(contacts, object)
             .iter()
             .all(|(e, p)| (fk.pos[self.contact_joint(*e).0] - p).norm() < 0.004);
-        if std::env::var("DBG").is_ok() {
-            let t = self.targets(contacts, object);
-            let d: Vec<f64> =
-                t.iter().map(|(e, p)| (fk.pos[self.contact_joint(*e).0] - p).norm()).collect();
-            let pen = self.collider.deepest(object, &sol.verts, CLEAR);
-            eprintln!(
-                "  clear? {:?} reach {d:?} pen {:?}",
-                posture.hip_flex,
-                pen.map(|p| (p.depth, p.vertex))
-            );
-        }
         reached && self.collider.deepest(object, &sol.verts, CLEAR).is_none()
     }
 
@@ -298,9 +287,6 @@ impl Ctx<'_> {
                 }
                 first.get_or_insert((rest, b));
             }
-        }
-        if std::env::var("DBG").is_ok() {
-            eprintln!("FALLBACK {:?} {}", self.beh, first.is_some());
         }
         first.unwrap_or((at(0.32), Bend { squat: 0.6, stoop: 0.6 }))
     }
