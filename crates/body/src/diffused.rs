@@ -159,22 +159,10 @@ impl DiffusedBody {
         }
         let mut val = Vec::with_capacity(24);
         let mut grad: [Combo; 3] = std::array::from_fn(|_| Vec::with_capacity(24));
-        for corner in 0..8 {
-            let o = [(corner >> 2) & 1, (corner >> 1) & 1, corner & 1];
-            let wa: [f64; 3] =
-                std::array::from_fn(|a| if o[a] == 1 { frac[a] } else { 1.0 - frac[a] });
-            let da: [f64; 3] = std::array::from_fn(|a| {
-                if !inside[a] {
-                    0.0
-                } else if o[a] == 1 {
-                    1.0 / self.step[a]
-                } else {
-                    -1.0 / self.step[a]
-                }
-            });
+        for c in behave_geom::spatial::trilinear_corners(frac, inside, self.step) {
+            let o = c.offset;
             let node = ((base[0] + o[0]) * n + base[1] + o[1]) * n + base[2] + o[2];
-            let w = wa[0] * wa[1] * wa[2];
-            let g = [da[0] * wa[1] * wa[2], wa[0] * da[1] * wa[2], wa[0] * wa[1] * da[2]];
+            let (w, g) = (c.weight, c.gradient);
             for t in 0..3 {
                 let v = self.node_verts[node][t];
                 let b = self.node_bary[node][t];

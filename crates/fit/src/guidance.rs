@@ -190,24 +190,11 @@ impl DistanceGrid {
         let (ry, rz) = (self.res[1], self.res[2]);
         let mut v = 0.0;
         let mut g = [0.0; 3];
-        for corner in 0..8 {
-            let o = [(corner >> 2) & 1, (corner >> 1) & 1, corner & 1];
-            let w: [f64; 3] =
-                std::array::from_fn(|a| if o[a] == 1 { frac[a] } else { 1.0 - frac[a] });
-            let d: [f64; 3] = std::array::from_fn(|a| {
-                if !inside[a] {
-                    0.0
-                } else if o[a] == 1 {
-                    1.0 / self.step[a]
-                } else {
-                    -1.0 / self.step[a]
-                }
-            });
+        for c in behave_geom::spatial::trilinear_corners(frac, inside, self.step) {
+            let o = c.offset;
             let x = self.values[((base[0] + o[0]) * ry + base[1] + o[1]) * rz + base[2] + o[2]];
-            v += w[0] * w[1] * w[2] * x;
-            g[0] += d[0] * w[1] * w[2] * x;
-            g[1] += w[0] * d[1] * w[2] * x;
-            g[2] += w[0] * w[1] * d[2] * x;
+            v += c.weight * x;
+            (0..3).for_each(|a| g[a] += c.gradient[a] * x);
         }
         let ol = (out[0] * out[0] + out[1] * out[1] + out[2] * out[2]).sqrt();
         if ol > 0.0 {

@@ -15,7 +15,7 @@ mod voxel;
 
 pub use mesh_index::{ClosestPoint, MeshIndex};
 pub use point_index::PointIndex;
-pub use voxel::VoxelGrid;
+pub use voxel::{TrilinearCorner, VoxelGrid, trilinear_corners};
 
 #[cfg(test)]
 mod tests;

@@ -145,3 +145,69 @@ impl VoxelGrid {
         )
     }
 }
+
+/// One corner of a trilinear cell: its offset (0 or 1 per axis) from the cell's lower corner, its
+/// interpolation weight, and the weight's gradient with respect to the query position (1/metre).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrilinearCorner {
+    /// Offset of the corner from the cell's lower corner, per axis.
+    pub offset: [usize; 3],
+    /// Interpolation weight (the 8 weights sum to 1).
+    pub weight: f64,
+    /// ∂weight/∂position per axis; 0 along axes where `inside` is false (clamped queries).
+    pub gradient: [f64; 3],
+}
+
+/// The 8 corners of the trilinear cell holding a query at fractional position `frac` ∈ [0, 1]³
+/// inside it, for cells of `step` metres per axis. Along an axis where `inside` is false (the
+/// query was clamped onto the grid), the weights keep no position gradient. Corner order: x
+/// slowest, z fastest.
+pub fn trilinear_corners(
+    frac: [f64; 3],
+    inside: [bool; 3],
+    step: [f64; 3],
+) -> [TrilinearCorner; 8] {
+    std::array::from_fn(|corner| {
+        let o = [(corner >> 2) & 1, (corner >> 1) & 1, corner & 1];
+        let w: [f64; 3] = std::array::from_fn(|a| if o[a] == 1 { frac[a] } else { 1.0 - frac[a] });
+        let d: [f64; 3] = std::array::from_fn(|a| match (inside[a], o[a]) {
+            (false, _) => 0.0,
+            (true, 1) => 1.0 / step[a],
+            (true, _) => -1.0 / step[a],
+        });
+        TrilinearCorner {
+            offset: o,
+            weight: w[0] * w[1] * w[2],
+            gradient: [d[0] * w[1] * w[2], w[0] * d[1] * w[2], w[0] * w[1] * d[2]],
+        }
+    })
+}
+
+#[cfg(test)]
+mod trilinear_tests {
+    use super::*;
+
+    #[test]
+    fn corners_reproduce_a_linear_field_and_its_gradient() {
+        // f(x) = 1 + 2x - 3y + 0.5z over a cell of steps (0.1, 0.2, 0.4) m at origin 0.
+        let step = [0.1, 0.2, 0.4];
+        let f = |p: [f64; 3]| 1.0 + 2.0 * p[0] - 3.0 * p[1] + 0.5 * p[2];
+        let frac = [0.3, 0.75, 0.1];
+        let corners = trilinear_corners(frac, [true; 3], step);
+        let (mut v, mut g, mut wsum) = (0.0, [0.0; 3], 0.0);
+        for c in &corners {
+            let x = f(std::array::from_fn(|a| c.offset[a] as f64 * step[a]));
+            v += c.weight * x;
+            wsum += c.weight;
+            (0..3).for_each(|a| g[a] += c.gradient[a] * x);
+        }
+        let p: [f64; 3] = std::array::from_fn(|a| frac[a] * step[a]);
+        assert!((wsum - 1.0).abs() < 1e-12);
+        assert!((v - f(p)).abs() < 1e-12, "{v} vs {}", f(p));
+        for (a, want) in [2.0, -3.0, 0.5].into_iter().enumerate() {
+            assert!((g[a] - want).abs() < 1e-9, "axis {a}: {g:?}");
+        }
+        let clamped = trilinear_corners(frac, [true, false, true], step);
+        assert!(clamped.iter().all(|c| c.gradient[1] == 0.0));
+    }
+}
