@@ -188,7 +188,9 @@ pub fn to_npz_bytes(c: &Contacts) -> Result<Vec<u8>> {
             ("contact_canonical", &can),
             ("signed_distance", &sd),
         ],
-        true,
+        // Stored, not deflated: what BEHAVE's `np.savez` writes, and deflating 2000 samples
+        // per frame was a tenth of the simulator's encoding time.
+        false,
     )
 }
 

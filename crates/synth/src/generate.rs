@@ -18,6 +18,7 @@ use behave_data::imageio::{self, MaskFormat};
 use behave_data::layout::{self, CapturePaths, FramePaths};
 use behave_data::write as w;
 use behave_data::{contacts, info::SeqInfo, info::Split};
+use behave_geom::spatial::MeshIndex;
 use behave_geom::{RayTable, TriMesh, rotation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -394,6 +395,8 @@ fn sequence(
         body_colours: body_face_colours(&body.faces, body.part_labels.as_deref()),
         landmarks: Landmarks::new(&body, &betas),
         obj_colours: object_face_colours(model),
+        body_indices: std::sync::Mutex::new(Vec::new()),
+        body_base: body_mesh_at(&body, &motion[0])?,
     };
     let files = frame_files(&folder, cfg.sensor.jpeg_masks);
     let results: Vec<Result<bool>> = (0..cfg.frames)
@@ -426,6 +429,11 @@ fn sequence(
     Ok(s)
 }
 
+/// The posed body mesh of a motion frame.
+fn body_mesh_at(body: &Body, m: &MotionFrame) -> Result<TriMesh> {
+    Ok(body.mesh(&body.forward(&m.params).map_err(data_err)?))
+}
+
 /// What every frame of a sequence shares.
 struct SeqScene<'a> {
     body: &'a Body,
@@ -438,6 +446,11 @@ struct SeqScene<'a> {
     body_colours: Vec<[u8; 3]>,
     obj_colours: Vec<[u8; 3]>,
     landmarks: Landmarks,
+    /// Closest-point indices of the posed body, refitted frame to frame (one per thread in
+    /// flight; building one costs more than the whole contact query).
+    body_indices: std::sync::Mutex<Vec<MeshIndex>>,
+    /// The body mesh the indices are built from (the sequence's first written frame).
+    body_base: TriMesh,
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SynthError + '_ {
@@ -514,7 +527,20 @@ fn frame(
                 seed: frame_seed(cfg.seed, si, fi, 99),
                 ..Default::default()
             };
-            let c = contacts::annotate(&obj_mesh, &cb, &opts).map_err(data_err)?;
+            let pooled = sc.body_indices.lock().ok().and_then(|mut p| p.pop());
+            // Every index is built from the same base mesh, so all have one tree structure and
+            // a refitted index answers (ties included) whichever thread used it before.
+            let index = match pooled {
+                Some(ix) => Ok(ix),
+                None => MeshIndex::new(&sc.body_base),
+            }
+            .and_then(|mut ix| ix.refit(&body_mesh.vertices).map(|()| ix))
+            .map_err(data_err)?;
+            let c = contacts::annotate_with_index(&obj_mesh, &cb, &index, &opts);
+            if let Ok(mut p) = sc.body_indices.lock() {
+                p.push(index);
+            }
+            let c = c.map_err(data_err)?;
             let bytes = contacts::to_npz_bytes(&c).map_err(data_err)?;
             let path = fp.object_contact_npz(sc.folder);
             batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));

@@ -178,24 +178,51 @@ struct Channel<'a> {
 }
 
 /// libjpeg's `jfdctflt`: in-place 2-D AAN DCT of level-shifted samples (outputs scaled by
-/// `8 · AAN[r] · AAN[c]`).
+/// `8 · AAN[r] · AAN[c]`): the row pass, then the column pass. Each pass runs the eight 1-D
+/// transforms side by side, one per SIMD lane ([`Lanes`]); the arithmetic per coefficient is
+/// exactly the scalar one, so the output is the same.
 fn fdct(d: &mut [f32; 64]) {
-    for r in 0..8 {
-        let row: &mut [f32; 8] =
-            (&mut d[8 * r..8 * r + 8]).try_into().unwrap_or_else(|_| unreachable!());
-        *row = dct8(*row);
-    }
-    for c in 0..8 {
-        let col = dct8(std::array::from_fn(|k| d[8 * k + c]));
-        for (k, v) in col.into_iter().enumerate() {
-            d[8 * k + c] = v;
-        }
+    // Lane k of vector c holds row k's sample c: the row pass transforms every row at once.
+    let cols: [Lanes; 8] = std::array::from_fn(|c| Lanes(std::array::from_fn(|k| d[8 * k + c])));
+    let rows = dct8(cols);
+    // Lane c of vector k holds column c's entry k of the row-pass output.
+    let t: [Lanes; 8] = std::array::from_fn(|k| Lanes(std::array::from_fn(|c| rows[c].0[k])));
+    for (j, v) in dct8(t).into_iter().enumerate() {
+        d[8 * j..8 * j + 8].copy_from_slice(&v.0);
     }
 }
 
-/// One 8-point AAN pass.
+/// Eight f32 lanes with element-wise arithmetic (the compiler maps it to SIMD registers).
+#[derive(Clone, Copy)]
+struct Lanes([f32; 8]);
+
+impl std::ops::Add for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn add(self, o: Lanes) -> Lanes {
+        Lanes(std::array::from_fn(|i| self.0[i] + o.0[i]))
+    }
+}
+
+impl std::ops::Sub for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn sub(self, o: Lanes) -> Lanes {
+        Lanes(std::array::from_fn(|i| self.0[i] - o.0[i]))
+    }
+}
+
+impl std::ops::Mul<f32> for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn mul(self, k: f32) -> Lanes {
+        Lanes(self.0.map(|x| x * k))
+    }
+}
+
+/// One 8-point AAN pass over eight transforms at once (lane-wise).
 #[inline(always)]
-fn dct8(x: [f32; 8]) -> [f32; 8] {
+fn dct8(x: [Lanes; 8]) -> [Lanes; 8] {
     let (t0, t7) = (x[0] + x[7], x[0] - x[7]);
     let (t1, t6) = (x[1] + x[6], x[1] - x[6]);
     let (t2, t5) = (x[2] + x[5], x[2] - x[5]);
@@ -205,8 +232,8 @@ fn dct8(x: [f32; 8]) -> [f32; 8] {
     let z1 = (t12 + t13) * std::f32::consts::FRAC_1_SQRT_2;
     let (o10, o11, o12) = (t4 + t5, t5 + t6, t6 + t7);
     let z5 = (o10 - o12) * 0.382_683_43;
-    let z2 = 0.541_196_1 * o10 + z5;
-    let z4 = 1.306_563 * o12 + z5;
+    let z2 = o10 * 0.541_196_1 + z5;
+    let z4 = o12 * 1.306_563 + z5;
     let z3 = o11 * std::f32::consts::FRAC_1_SQRT_2;
     let (z11, z13) = (t7 + z3, t7 - z3);
     [t10 + t11, z11 + z4, t13 + z1, z13 - z2, t10 - t11, z13 + z2, t13 - z1, z11 - z4]

@@ -21,7 +21,7 @@
 //!   `behave_data` try first, so either container reads back through the same lookup. The full
 //!   object mask is always the lossless `k{k}.obj_rend_full.png`.
 
-use rand::Rng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Geometric};
 use std::sync::OnceLock;
@@ -154,8 +154,11 @@ pub const DROPOUT_RATE: f64 = 0.003;
 /// Applies depth effects to `depth` (metres, `INFINITY` = empty) and returns whole millimetres
 /// (0 = missing). `cos_view` is the per-pixel cosine between normal and viewing ray.
 ///
-/// Random dropouts are drawn as geometric gaps between dropped pixels (the same Bernoulli
-/// process as one draw per pixel, with far fewer draws). One pass over the image.
+/// Three independent random streams are seeded from `rng`: the per-pixel noise (drawn in bulk,
+/// one 32-bit word per pixel), the flying-pixel draws (in pixel order, edge pixels only) and the
+/// random dropouts (drawn as geometric gaps between dropped pixels: the same Bernoulli process
+/// as one draw per pixel, with far fewer draws). The passes are row-wise and branch-light so the
+/// compiler vectorises them; the noise pass is most of the work.
 pub fn depth_to_sensor(
     depth: &[f32],
     cos_view: &[f32],
@@ -168,61 +171,84 @@ pub fn depth_to_sensor(
         return vec![0; n];
     }
     let h = n / width;
-    let clean: Vec<f32> =
-        depth.iter().map(|&d| if d.is_finite() && d > 0.0 { d } else { 0.0 }).collect();
     let bias_unit: f32 = if opts.depth_noise { rng.random_range(-1.0..1.0) } else { 0.0 };
-    let gap = Geometric::new(DROPOUT_RATE).ok().filter(|_| opts.dropouts);
-    let mut next_drop = gap.as_ref().map_or(usize::MAX, |g| g.sample(rng) as usize);
-    let mut out = vec![0u16; n];
-    // The farther 4-neighbour more than 5 cm behind each pixel of a row (0 = none; missing
-    // neighbours are 0 and never qualify).
-    let mut far = vec![0f32; width];
-    let behind = |o: f32, d: f32| if o - d > 0.05 { o } else { 0.0 };
-    // One pass per row, in pixel order; per pixel: flying pixel, noise, dropouts.
-    for v in 0..h {
-        let row = &clean[v * width..(v + 1) * width];
-        if opts.flying_pixels {
-            for u in 0..width {
-                let d = row[u];
-                let l = if u > 0 { behind(row[u - 1], d) } else { 0.0 };
-                let r = if u + 1 < width { behind(row[u + 1], d) } else { 0.0 };
-                far[u] = l.max(r);
-            }
-            for other in [v.checked_sub(1), Some(v + 1).filter(|&x| x < h)].into_iter().flatten() {
-                let o = &clean[other * width..(other + 1) * width];
-                for ((f, &a), &d) in far.iter_mut().zip(o).zip(row) {
-                    *f = f.max(behind(a, d));
-                }
+    let mut noise_rng = ChaCha8Rng::seed_from_u64(rng.random());
+    let mut fly_rng = ChaCha8Rng::seed_from_u64(rng.random());
+    let mut drop_rng = ChaCha8Rng::seed_from_u64(rng.random());
+    // Metres, 0 = missing.
+    let mut d: Vec<f32> =
+        depth.iter().map(|&x| if x.is_finite() && x > 0.0 { x } else { 0.0 }).collect();
+    if opts.flying_pixels {
+        fly(&mut d, width, h, &mut fly_rng);
+    }
+    if opts.depth_noise {
+        let mut words = vec![0u32; width];
+        let t = normal_quantiles();
+        for row in d.chunks_mut(width) {
+            noise_rng.fill(&mut words[..row.len()]);
+            for (x, &u) in row.iter_mut().zip(&words) {
+                let i = (u >> 20) as usize;
+                let f = (u & 0xF_FFFF) as f32 * (1.0 / 1_048_576.0);
+                let (a, b) = (t[i], t[(i + 1).min(4095)]);
+                let z = a + f * (b - a);
+                let v = *x + (0.001 + 0.0015 * *x) * z + bias_unit * (0.001 + 0.001 * *x);
+                // Missing stays missing.
+                *x = if *x > 0.0 { v } else { 0.0 };
             }
         }
-        for u in 0..width {
-            let i = v * width + u;
-            let mut d = row[u];
-            if i == next_drop {
-                next_drop = gap
-                    .as_ref()
-                    .map_or(usize::MAX, |g| i.saturating_add(1 + g.sample(rng) as usize));
-                continue;
+    }
+    // Round half up (values are positive); the cast saturates at 65535.
+    let mut out: Vec<u16> =
+        d.iter().map(|&x| if x > 0.0 { (x * 1000.0 + 0.5) as u16 } else { 0 }).collect();
+    if opts.dropouts {
+        for (o, &c) in out.iter_mut().zip(cos_view) {
+            if c < 0.12 {
+                *o = 0;
             }
-            if d == 0.0 {
-                continue;
+        }
+        if let Ok(gap) = Geometric::new(DROPOUT_RATE) {
+            let mut i = gap.sample(&mut drop_rng) as usize;
+            while i < n {
+                out[i] = 0;
+                i = i.saturating_add(1 + gap.sample(&mut drop_rng) as usize);
             }
-            if opts.flying_pixels && far[u] > 0.0 && rng.random::<f64>() < 0.5 {
-                let a: f32 = rng.random();
-                d += a * (far[u] - d);
-            }
-            if opts.depth_noise {
-                let sigma = 0.001 + 0.0015 * d;
-                d += sigma * standard_normal(rng) + bias_unit * (0.001 + 0.001 * d);
-            }
-            if opts.dropouts && cos_view[i] < 0.12 {
-                continue;
-            }
-            // Round half up (values are positive); the cast saturates at 65535.
-            out[i] = if d > 0.0 { (d * 1000.0 + 0.5) as u16 } else { 0 };
         }
     }
     out
+}
+
+/// Flying pixels: a pixel whose farther 4-neighbour lies more than 5 cm behind it is, with
+/// probability ½, moved a uniform fraction of the way to that neighbour (the mixed returns of
+/// a depth edge). Neighbours are read from the unmodified image.
+fn fly(d: &mut [f32], width: usize, h: usize, rng: &mut ChaCha8Rng) {
+    let src = d.to_vec();
+    // The farther 4-neighbour more than 5 cm behind each pixel of a row (0 = none; missing
+    // neighbours are 0 and never qualify).
+    let behind = |o: f32, x: f32| if o - x > 0.05 { o } else { 0.0 };
+    let mut far = vec![0f32; width];
+    for v in 0..h {
+        let row = &src[v * width..(v + 1) * width];
+        far[0] = 0.0;
+        for u in 1..width {
+            far[u] = behind(row[u - 1], row[u]);
+        }
+        for u in 0..width - 1 {
+            far[u] = far[u].max(behind(row[u + 1], row[u]));
+        }
+        for other in [v.checked_sub(1), Some(v + 1).filter(|&x| x < h)].into_iter().flatten() {
+            let o = &src[other * width..(other + 1) * width];
+            for ((f, &a), &x) in far.iter_mut().zip(o).zip(row) {
+                *f = f.max(behind(a, x));
+            }
+        }
+        let out = &mut d[v * width..(v + 1) * width];
+        for ((x, &f), &r) in out.iter_mut().zip(&far).zip(row) {
+            if f > 0.0 && r > 0.0 && rng.random::<bool>() {
+                let a: f32 = rng.random();
+                *x = r + a * (f - r);
+            }
+        }
+    }
 }
 
 /// Dilates (`r > 0`) or erodes (`r < 0`) a mask by `|r|` pixels (square structuring element);
