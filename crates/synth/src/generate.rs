@@ -278,11 +278,12 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     let mut dates: Vec<&str> = plan.iter().map(|p| p.date.as_str()).collect();
     dates.sort();
     dates.dedup();
-    for d in &dates {
+    for (di, d) in dates.iter().enumerate() {
         let rig = Rig::new(d, cfg.width, cfg.height, cfg.distortion)?;
         for (i, c) in rig.cameras.iter().enumerate() {
             w::write_camera_config(out, d, i as u32, &c.cam_to_world).map_err(data_err)?;
         }
+        write_background(cfg, out, di, d, &rig, &rays)?;
     }
     let split = Split {
         train: plan.iter().filter(|p| p.date != "Date03").map(|p| p.name.clone()).collect(),
@@ -305,6 +306,39 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     bar.finish_and_clear();
     summary.stages = clock.times();
     Ok(summary)
+}
+
+/// Writes the empty room of `date` as each camera sees it, with the same sensor effects as the
+/// frames: `calibs/<date>/background/k{k}.color.jpg` and `k{k}.depth.png`, the folder that
+/// `info.json`'s `empty` names. BEHAVE's own background content is not documented; this layout
+/// reuses the frame file names so the frame readers load it, and a mean over it (here one
+/// frame) serves BEHAVE's optional background removal (`|depth − bkg| < tol`).
+fn write_background(
+    cfg: &SynthConfig,
+    out: &Path,
+    di: usize,
+    date: &str,
+    rig: &Rig,
+    rays: &PixelRays,
+) -> Result<()> {
+    let dir = CapturePaths::new(out).background_dir(date);
+    let (room_mesh, room_parts) = room(&rig.stage);
+    let colours: Vec<[u8; 3]> =
+        room_parts.iter().map(|&p| ROOM_COLOURS[p.min(1) as usize]).collect();
+    let room = Drawable::new(&room_mesh, &colours);
+    rig.cameras.par_iter().enumerate().try_for_each(|(k, cam)| {
+        let view = RoomView::new(&room, cam, rays);
+        let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, usize::MAX - di, 0, k));
+        let (wd, ht) = (cfg.width, cfg.height);
+        let depth =
+            depth_to_sensor(view.depth(), view.cos_view(), wd as usize, &cfg.sensor, &mut rng);
+        let k = k as u32;
+        let colour = crate::jpeg::encode_rgb(wd, ht, view.rgb(), crate::jpeg::QUALITY)
+            .map_err(SynthError::Other)?;
+        w::write_bytes(&dir.join(layout::color_file(k)), &colour).map_err(data_err)?;
+        let png = imageio::encode_depth_png(wd, ht, &depth).map_err(data_err)?;
+        w::write_bytes(&dir.join(layout::depth_file(k)), &png).map_err(data_err)
+    })
 }
 
 #[allow(clippy::too_many_arguments)]

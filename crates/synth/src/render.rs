@@ -172,6 +172,21 @@ impl RoomView {
         shade(&scene, &[(ROOM, &normals, room.face_colour)], rays, &mut rgb, &mut cos_view);
         RoomView { scene, rgb, cos_view }
     }
+
+    /// Depth per pixel, metres along the optical axis (`INFINITY` where nothing is hit).
+    pub fn depth(&self) -> &[f32] {
+        &self.scene.depth
+    }
+
+    /// Shaded RGB, `3 · W · H`.
+    pub fn rgb(&self) -> &[u8] {
+        &self.rgb
+    }
+
+    /// |cos| between face normal and viewing ray per pixel (0 where empty).
+    pub fn cos_view(&self) -> &[f32] {
+        &self.cos_view
+    }
 }
 
 /// Face normals rotated into the camera frame: `n_c = Rᵀ n_w`.

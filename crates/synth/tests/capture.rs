@@ -95,6 +95,55 @@ fn clean_capture_matches_ground_truth_and_is_deterministic() {
     }
 }
 
+/// The background folder that `info.json` names holds the empty room per camera: outside the
+/// person and object masks a frame's depth equals it (exactly when clean, to the sensor noise
+/// otherwise), and inside them the person or object stands in front of it.
+#[test]
+fn background_is_the_empty_room_behind_every_frame() {
+    for clean in [true, false] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut cfg = config(clean);
+        cfg.sequences = 1;
+        cfg.frames = 1;
+        behave_synth::generate(&cfg, dir.path()).unwrap();
+        let cap = Capture::open(dir.path()).unwrap();
+        let seq = cap.sequence(&cap.sequences[0]).unwrap();
+        let bg = seq.info.empty_dir(&seq.dir).unwrap();
+        let frame = seq.frame_list().into_iter().next().unwrap();
+        let (mut outside, mut inside) = (Vec::new(), Vec::new());
+        for k in 0..4u32 {
+            let b = behave_data::imageio::read_depth(&bg.join(format!("k{k}.depth.png"))).unwrap();
+            let d = frame.depth(k).unwrap();
+            let (pm, om) = (frame.person_mask(k).unwrap(), frame.object_mask(k).unwrap());
+            assert_eq!((b.width, b.height), (d.width, d.height));
+            assert!(bg.join(format!("k{k}.color.jpg")).exists());
+            for i in 0..d.data.len() {
+                if d.data[i] == 0 || b.data[i] == 0 {
+                    continue;
+                }
+                let diff = d.data[i] as i32 - b.data[i] as i32;
+                if pm.data[i] || om.data[i] {
+                    inside.push(diff);
+                } else {
+                    outside.push(diff.abs());
+                }
+            }
+        }
+        outside.sort();
+        let median_out = outside[outside.len() / 2];
+        let p99 = outside[outside.len() * 99 / 100];
+        let closer = inside.iter().filter(|&&x| x < -50).count() as f64 / inside.len() as f64;
+        if clean {
+            assert!(p99 == 0, "clean room depth differs from the background: p99 {p99} mm");
+            assert!(closer > 0.8, "only {closer} of the masked pixels are in front of the room");
+        } else {
+            // Dilated masks (1–3 px, large at 160×120) take in some room pixels.
+            assert!(median_out <= 15, "noisy room vs background: median {median_out} mm");
+            assert!(closer > 0.5, "only {closer} of the masked pixels are in front of the room");
+        }
+    }
+}
+
 #[test]
 fn mask_container_is_switchable_and_never_doubled() {
     let dir = tempfile::tempdir().unwrap();
