@@ -44,6 +44,9 @@ use script::{Key, ObjectMotion};
 pub const MOTION_FPS: f64 = 30.0;
 /// Deepest body penetration into the object the solver leaves, metres.
 pub const MAX_PENETRATION: f32 = 0.006;
+/// Penetration of the body into a carried object beyond which the solver pushes the object out
+/// (to this depth), metres.
+const PUSH_DEPTH: f64 = 0.004;
 /// Largest shoulder–hand distance while lifting, as a fraction of the arm's length.
 const HOLD_REACH: f64 = 0.92;
 /// Clearance between the palm and the surface it holds, metres (the palm joint sits the palm's
@@ -403,26 +406,31 @@ impl<'a> Ctx<'a> {
             object.t += off * script::ramp(key.lift_amount, 0.0, 0.15);
         }
         let mut verts = self.vertices(&pose, &trans)?;
-        for _ in 0..4 {
-            if !key.carried {
-                break;
+        if key.carried {
+            // A carried object is pushed out of the body horizontally, away from the pelvis (a
+            // fixed direction, so the push is a continuous function of the body and the object:
+            // the nearest face of the object may change from one instant to the next), by just
+            // what brings its deepest vertex to `PUSH_DEPTH`.
+            let pelvis = self.skel.fk(&pose, &trans).pos[j::PELVIS];
+            let mut dir = object.apply(&(0.5 * (self.info.lo + self.info.hi))) - pelvis;
+            dir.y = 0.0;
+            let dir = if dir.norm() > 1e-6 { dir.normalize() } else { -Vector3::z() };
+            for _ in 0..4 {
+                let Some(d) = self.collider.deepest(&object, &verts, -PUSH_DEPTH) else {
+                    break;
+                };
+                object.t += dir * ((-d.depth - PUSH_DEPTH) / d.out.dot(&dir).max(0.5));
+                self.reach(&key, &object, &mut pose, &trans, &free);
+                verts = self.vertices(&pose, &trans)?;
             }
-            let Some(d) = self.collider.deepest(&object, &verts, -(MAX_PENETRATION as f64)) else {
-                break;
-            };
-            let mut m = d.out * (-d.depth + 0.002);
-            if m.y > 0.0 && object.r[(1, 1)] > 0.999 {
-                m.y = m.y.min((-object.t.y).max(0.0)); // an upright object stops at the floor
-            }
-            object.t += m;
-            self.reach(&key, &object, &mut pose, &trans, &free);
-            verts = self.vertices(&pose, &trans)?;
         }
         Ok((key, Solved { pose, trans, object, verts }))
     }
 
     /// The key's posture bent by the least fraction of `full` (at least `least`) that brings
-    /// the hands' targets on `object` within reach of the shoulders.
+    /// the hands' targets on `object` within reach of the shoulders, or, where no fraction does,
+    /// the one that brings them nearest (so the bend is a continuous function of the targets:
+    /// bending further does not help a target above the shoulders).
     fn bend_to_reach(&self, key: &Key, full: script::Bend, least: f64, object: &Rigid) -> Posture {
         let targets: Vec<(usize, Vector3<f64>)> = key
             .contacts
@@ -435,25 +443,45 @@ impl<'a> Ctx<'a> {
             })
             .collect();
         let posture = |k: f64| script::bend(&key.posture, full.scaled(k));
-        let reaches = |k: f64| {
+        // Largest shoulder–target distance over the arm's reach while holding.
+        let ratio = |k: f64| {
             let pose = posture(k).pose(&self.root);
             let f =
                 self.skel.fk(&pose, &self.place(&self.dims, &pose, key.pelvis_xz, key.anchor_feet));
-            targets.iter().all(|(sh, p)| (p - f.pos[*sh]).norm() <= HOLD_REACH * self.dims.arm)
+            targets
+                .iter()
+                .map(|(sh, p)| (p - f.pos[*sh]).norm() / (HOLD_REACH * self.dims.arm))
+                .fold(0.0, f64::max)
         };
-        if targets.is_empty() || reaches(least) {
+        if targets.is_empty() || least >= 1.0 || ratio(least) <= 1.0 {
             return posture(least);
         }
-        if !reaches(1.0) {
-            return posture(1.0);
+        // The first of a few bends that reaches, then bisection below it (reach grows with the
+        // bend up to there); else the nearest, refined by golden section.
+        const N: usize = 8;
+        let ks: Vec<f64> = (0..=N).map(|i| least + (1.0 - least) * i as f64 / N as f64).collect();
+        let rs: Vec<f64> = ks.iter().skip(1).map(|&k| ratio(k)).collect();
+        if let Some(i) = rs.iter().position(|&r| r <= 1.0) {
+            let (mut lo, mut hi) = (ks[i], ks[i + 1]);
+            for _ in 0..9 {
+                let mid = 0.5 * (lo + hi);
+                if ratio(mid) <= 1.0 { hi = mid } else { lo = mid }
+            }
+            return posture(hi);
         }
-        // Bisection for the least bend that reaches (reach grows with the bend here).
-        let (mut lo, mut hi) = (least, 1.0);
+        let best = rs
+            .iter()
+            .enumerate()
+            .fold((0, f64::MAX), |a, (i, &r)| if r < a.1 { (i, r) } else { a })
+            .0
+            + 1;
+        let (mut lo, mut hi) = (ks[best - 1], ks[(best + 1).min(N)]);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
         for _ in 0..12 {
-            let mid = 0.5 * (lo + hi);
-            if reaches(mid) { hi = mid } else { lo = mid }
+            let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+            if ratio(a) < ratio(b) { hi = b } else { lo = a }
         }
-        posture(hi)
+        posture(0.5 * (lo + hi))
     }
 
     /// The joint an effector drives and its distance from the surface it touches, metres.

@@ -302,8 +302,9 @@ impl Ctx<'_> {
             ..Plan::default()
         };
 
-        [0.28, 0.31, 0.34, 0.37, 0.41].iter().all(|&s| {
-            let key = script::key(self.beh, &plan, &self.info, s, 0.0);
+        let [a, b, ..] = script::LIFT;
+        [0.33, 0.48, 0.62, 0.76, 0.95].iter().all(|&f| {
+            let key = script::key(self.beh, &plan, &self.info, a + (b - a) * f, 0.0);
             let Ok((key, sol)) = self.solve_with(key) else { return false };
             let fk = self.skel.fk(&sol.pose, &sol.trans);
             let held = self

@@ -8,14 +8,20 @@
 //! a full-body pose by IK and places everything in the world.
 //!
 //! Phases of a two- or one-hand manipulation (fractions of its 6 s script): bend (0–0.18) and
-//! reach (0.07–0.20), lift (0.21–0.42), hold or walk (0.42–0.58), put down (0.58–0.79), release
-//! (0.80–0.90), stand up (0.82–1).
+//! reach (0.06–0.19), lift (0.19–0.46, [`LIFT`]), hold or walk (0.43–0.57), put down (0.54–0.81),
+//! release (0.81–0.94), stand up (0.82–1).
 
 use super::ObjectInfo;
 use crate::error::{Result, SynthError};
 use crate::skeleton::Posture;
 use behave_geom::Rigid;
 use nalgebra::{Matrix3, Vector3};
+
+/// The lift of a two- or one-hand manipulation, fractions of its script: the object leaves the
+/// floor at `LIFT[0]`, is held up from `LIFT[1]` to `LIFT[2]` and back on the floor at `LIFT[3]`
+/// (1.6 s each way at the 6 s pace: a faster lift from a deep bend moves the head by more than
+/// 8 cm per 30 fps frame).
+pub const LIFT: [f64; 4] = [0.19, 0.46, 0.54, 0.81];
 
 /// Smoothstep from 0 at `a` to 1 at `b` (C¹, flat ends).
 pub fn ramp(s: f64, a: f64, b: f64) -> f64 {
@@ -327,8 +333,8 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
             let (w, l, bw) = if start_lifted {
                 (1.0, 1.0, 0.0)
             } else {
-                let l = bump(s, 0.21, 0.42, 0.58, 0.79);
-                (bump(s, 0.07, 0.20, 0.80, 0.90), l, bump(s, 0.0, 0.18, 0.82, 1.0) * (1.0 - l))
+                let l = bump(s, LIFT[0], LIFT[1], LIFT[2], LIFT[3]);
+                (bump(s, 0.06, 0.19, 0.81, 0.94), l, bump(s, 0.0, 0.18, 0.82, 1.0) * (1.0 - l))
             };
             let walked = walk * ramp(s, 0.43, 0.57);
             let moving = bump(s, 0.42, 0.46, 0.54, 0.58) * (walk.abs() > 0.0) as i32 as f64;
@@ -348,7 +354,7 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
             }
             k.object = ObjectMotion::Free { r: plan.hold.r, t: c };
             k.pelvis_xz = [0.0, -walked];
-            if l > 0.0 && l < 1.0 {
+            if l > 0.0 && !start_lifted {
                 k.reach_bend = Some((plan.bend, bw));
                 k.posture = gait(&stand, gait_phase, moving);
             } else {

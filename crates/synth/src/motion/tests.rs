@@ -21,13 +21,95 @@ fn full_length(obj: &str, action: &str) -> usize {
 }
 
 fn check(obj: &str, action: &str, n: usize) {
-    if let Err(e) = std::panic::catch_unwind(|| check_inner(obj, action, n)) {
-        std::panic::resume_unwind(e);
+    let r = measure(obj, action, n);
+    assert!(r.failures().is_empty(), "{}", r.failures().join("\n"));
+}
+
+/// The worst value of every check over a simulated sequence, with the frame where it occurs.
+#[derive(Debug, Default)]
+struct Report {
+    pair: String,
+    /// Most negative signed distance of a body vertex to the object, metres, and its frame.
+    penetration: (f32, usize),
+    /// Lowest body point above the floor, metres.
+    low: (f64, usize),
+    /// First joint-limit violation `(frame, joint, component, value)`.
+    limit: Option<(usize, usize, usize, f64)>,
+    /// Farthest holding hand from the object's surface, metres.
+    hand_off: (f32, usize),
+    /// Largest slip of a held point in its holding joint's frame, metres.
+    slip: (f64, usize),
+    /// Largest joint displacement between consecutive frames, metres.
+    joint_jump: (f64, usize),
+    /// Largest object displacement between consecutive frames, metres.
+    object_jump: (f64, usize),
+    /// Nearest any hand comes to the object, metres, and whether the action needs the hands.
+    min_hand: f32,
+    needs_hands: bool,
+}
+
+impl Report {
+    /// The failed checks (thresholds: 1 cm penetration, 1 cm below the floor, 4 cm holding hand
+    /// off, 2 cm slip, 8 cm per 30 fps frame, 4 cm nearest hand).
+    fn failures(&self) -> Vec<String> {
+        let p = &self.pair;
+        let mut f = Vec::new();
+        if self.penetration.0 < -0.01 {
+            f.push(format!("{p} frame {}: penetration {}", self.penetration.1, self.penetration.0));
+        }
+        if self.low.0 <= -0.01 {
+            f.push(format!("{p} frame {}: body {} m below the floor", self.low.1, self.low.0));
+        }
+        if let Some((i, k, c, v)) = self.limit {
+            f.push(format!("{p} frame {i}: joint {k} component {c} = {v} outside its limits"));
+        }
+        if self.hand_off.0 >= 0.04 {
+            f.push(format!(
+                "{p} frame {}: a holding hand is {} m off",
+                self.hand_off.1, self.hand_off.0
+            ));
+        }
+        if self.slip.0 >= 0.02 {
+            f.push(format!("{p} frame {}: the held point slipped {} m", self.slip.1, self.slip.0));
+        }
+        if self.joint_jump.0 >= 0.08 {
+            f.push(format!(
+                "{p} frame {}: a joint jumped {} m",
+                self.joint_jump.1, self.joint_jump.0
+            ));
+        }
+        if self.object_jump.0 >= 0.08 {
+            let (d, i) = self.object_jump;
+            f.push(format!("{p} frame {i}: the object jumped {d} m"));
+        }
+        if self.needs_hands && self.min_hand >= 0.04 {
+            f.push(format!("{p}: the hands never reach the object ({} m)", self.min_hand));
+        }
+        f
+    }
+
+    /// One line with the worst value of each check and its frame.
+    fn line(&self) -> String {
+        format!(
+            "{:24} pen {:6.4}@{:<3} jump {:5.3}@{:<3} obj {:5.3}@{:<3} hand {:5.3}@{:<3} slip {:5.3}@{:<3} low {:6.3}",
+            self.pair,
+            self.penetration.0,
+            self.penetration.1,
+            self.joint_jump.0,
+            self.joint_jump.1,
+            self.object_jump.0,
+            self.object_jump.1,
+            self.hand_off.0,
+            self.hand_off.1,
+            self.slip.0,
+            self.slip.1,
+            self.low.0,
+        )
     }
 }
 
-/// Simulates `n` frames at 30 fps with the capsule body and checks every frame.
-fn check_inner(obj: &str, action: &str, n: usize) {
+/// Simulates `n` frames at 30 fps with the capsule body and measures every check on every frame.
+fn measure(obj: &str, action: &str, n: usize) -> Report {
     let body = capsule_body(Gender::Male);
     let betas = subject_betas(2);
     let model = objects::build(obj).unwrap();
@@ -39,10 +121,22 @@ fn check_inner(obj: &str, action: &str, n: usize) {
     // Signed distances are invariant under the object's rigid motion: index the template once
     // and bring the body into the template frame.
     let index = MeshIndex::new(&model.simplified.mesh).unwrap();
+    let mut r = Report {
+        pair: format!("{obj}/{action}"),
+        penetration: (f32::MAX, 0),
+        low: (f64::MAX, 0),
+        min_hand: f32::MAX,
+        needs_hands: needs_hands(action),
+        ..Report::default()
+    };
     let mut prev: Option<(Vec<Vector3<f64>>, Vector3<f64>)> = None;
-    let mut min_hand = f32::MAX;
     // Per contact: the contact point in the holding joint's frame when the hold began.
     let mut held: Vec<Option<Vector3<f64>>> = vec![None; 3];
+    let worse = |a: &mut (f64, usize), v: f64, i: usize| {
+        if v > a.0 {
+            *a = (v, i)
+        }
+    };
     for (i, f) in frames.iter().enumerate() {
         let posed = body.forward(&f.params).unwrap();
         let inv = f.object.inverse();
@@ -52,22 +146,26 @@ fn check_inner(obj: &str, action: &str, n: usize) {
             .map(|v| inv.apply(&Vector3::from(*v)).map(|x| x as f32).into())
             .collect();
         let worst = index.signed_distance_many(&pts).into_iter().fold(f32::MAX, f32::min);
-        assert!(worst >= -0.01, "{obj}/{action} frame {i}: penetration {worst}");
+        if worst < r.penetration.0 {
+            r.penetration = (worst, i);
+        }
         let low = posed
             .vertices
             .iter()
             .map(|v| CAMERA_HEIGHT - g.dot(&Vector3::from(*v)))
             .fold(f64::MAX, f64::min);
-        assert!(low > -0.01, "{obj}/{action} frame {i}: body {low} m below the floor");
+        if low < r.low.0 {
+            r.low = (low, i);
+        }
         if let Some((k, c, v)) = limit_violation(&f.params.pose) {
-            panic!("{obj}/{action} frame {i}: joint {k} component {c} = {v} outside its limits");
+            r.limit.get_or_insert((i, k, c, v));
         }
         let hand_dist = |joint: usize| {
             let p = inv.apply(&Vector3::from(posed.joints[joint])).map(|x| x as f32);
             index.closest(p.into()).distance
         };
         for hand in [j::L_HAND, j::R_HAND] {
-            min_hand = min_hand.min(hand_dist(hand));
+            r.min_hand = r.min_hand.min(hand_dist(hand));
         }
         let fk = skel.fk(&f.params.pose, &Vector3::from(f.params.trans));
         for (ci, c) in f.contacts.iter().enumerate() {
@@ -77,34 +175,57 @@ fn check_inner(obj: &str, action: &str, n: usize) {
             }
             if c.effector != Effector::RightFoot {
                 let d = hand_dist(c.joint);
-                assert!(d < 0.04, "{obj}/{action} frame {i}: a holding hand is {d} m off");
+                if d > r.hand_off.0 {
+                    r.hand_off = (d, i);
+                }
             }
             let q = fk.rot[c.joint].transpose() * (f.object.apply(&c.point) - fk.pos[c.joint]);
             let q0 = *held[ci].get_or_insert(q);
-            let slip = (q - q0).norm();
-            assert!(slip < 0.02, "{obj}/{action} frame {i}: the held point slipped {slip} m");
+            worse(&mut r.slip, (q - q0).norm(), i);
         }
         let centre = f.object.t;
         if let Some((pj, pc)) = &prev {
-            let dj = fk.pos.iter().zip(pj).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
-            let dc = (centre - pc).norm();
             // 30 fps: 8 cm per frame = 2.4 m/s.
-            assert!(dj < 0.08, "{obj}/{action} frame {i}: a joint jumped {dj} m");
-            assert!(dc < 0.08, "{obj}/{action} frame {i}: the object jumped {dc} m");
+            let dj = fk.pos.iter().zip(pj).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+            worse(&mut r.joint_jump, dj, i);
+            worse(&mut r.object_jump, (centre - pc).norm(), i);
         }
         prev = Some((fk.pos.clone(), centre));
     }
-    if needs_hands(action) {
-        assert!(min_hand < 0.04, "{obj}/{action}: the hands never reach the object ({min_hand} m)");
-    }
+    r
+}
+
+/// Every object/action pair: `(object, action)`.
+fn all_pairs() -> Vec<(&'static str, &'static str)> {
+    objects::OBJECT_NAMES
+        .iter()
+        .flat_map(|o| actions_for(o).iter().map(move |a| (*o, *a)))
+        .collect()
+}
+
+/// Measures `pairs` over their whole scripts on two threads; the reports in order.
+fn survey(pairs: &[(&str, &str)]) -> Vec<Report> {
+    let half = pairs.len().div_ceil(2);
+    std::thread::scope(|sc| {
+        let jobs: Vec<_> = pairs
+            .chunks(half.max(1))
+            .map(|c| {
+                sc.spawn(move || {
+                    c.iter().map(|(o, a)| measure(o, a, full_length(o, a))).collect::<Vec<Report>>()
+                })
+            })
+            .collect();
+        jobs.into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect::<Vec<Report>>()
+    })
 }
 
 /// A representative subset of the object/action pairs (every behaviour) over their whole
-/// scripts, the capsule body. The full survey of all pairs is `survey_all_pairs` (ignored).
+/// scripts, the capsule body. The full survey of all pairs is `survey_all_pairs`.
 #[test]
 fn representative_pairs_are_plausible() {
-    let mut failed = Vec::new();
-    for (o, a) in [
+    let pairs = [
         ("backpack", "back"),
         ("boxmedium", "lift"),
         ("boxlarge", "move"),
@@ -120,17 +241,9 @@ fn representative_pairs_are_plausible() {
         ("basketball", "play"),
         ("keyboard", "typing"),
         ("tablesquare", "lift"),
-    ] {
-        if let Err(e) = std::panic::catch_unwind(|| check_inner(o, a, full_length(o, a))) {
-            let msg = e
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_default();
-            failed.push(msg);
-        }
-    }
-    assert!(failed.is_empty(), "{} pairs fail:\n{}", failed.len(), failed.join("\n"));
+    ];
+    let failed: Vec<String> = survey(&pairs).iter().flat_map(Report::failures).collect();
+    assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
 }
 
 #[test]
@@ -212,24 +325,24 @@ fn subject_shapes_are_distinct_and_stable() {
     }
 }
 
+/// Every object/action pair over its whole script; prints each pair's worst value of every
+/// check (run with `--nocapture` to see them).
 #[test]
 #[ignore = "survey of every object/action pair with the outcome of each; run with --ignored --nocapture"]
 fn survey_all_pairs() {
-    let mut ok = 0;
-    let mut all = 0;
-    let only = std::env::var("SURVEY_ONLY").unwrap_or_default();
-    for o in objects::OBJECT_NAMES {
-        for a in actions_for(o) {
-            if !format!("{o}/{a}").contains(&only) {
-                continue;
-            }
-            let r = std::panic::catch_unwind(|| check_inner(o, a, full_length(o, a)));
-            println!("SURVEY {o}/{a}: {}", if r.is_ok() { "ok" } else { "FAIL" });
-            ok += r.is_ok() as usize;
-            all += 1;
-        }
+    let reports = survey(&all_pairs());
+    let mut failed = Vec::new();
+    for r in &reports {
+        let f = r.failures();
+        println!("SURVEY {} {}", r.line(), if f.is_empty() { "ok" } else { "FAIL" });
+        failed.extend(f);
     }
-    println!("SURVEY {ok} of {all} pairs pass");
+    println!(
+        "SURVEY {} of {} pairs pass",
+        reports.iter().filter(|r| r.failures().is_empty()).count(),
+        reports.len()
+    );
+    assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
 }
 
 #[test]
@@ -258,8 +371,8 @@ fn motion_cost_per_written_frame() {
 }
 
 #[test]
-#[ignore = "debug"]
-fn debug_pair() {
+#[ignore = "scratch"]
+fn scratch_pair() {
     let o = std::env::var("OBJ").unwrap_or("boxmedium".into());
     let a = std::env::var("ACT").unwrap_or("lift".into());
     let body = capsule_body(Gender::Male);
@@ -268,32 +381,21 @@ fn debug_pair() {
     let rig = Rig::new("Date04", 640, 480, false).unwrap();
     let ctx = Ctx::new(&body, &betas, &model, &a, &rig, 7).unwrap();
     println!(
-        "plan {:?}\ndims pelvis {} arm {} feet {:?}",
-        ctx.plan, ctx.dims.pelvis_h, ctx.dims.arm, ctx.dims.feet
+        "plan rest {:?} hold {:?} bend {:?}",
+        ctx.plan.rest.t.as_slice(),
+        ctx.plan.hold.t.as_slice(),
+        ctx.plan.bend
     );
+    for c in &ctx.plan.contacts {
+        println!("contact {:?} p {:?} n {:?}", c.effector, c.point.as_slice(), c.normal.as_slice());
+    }
     let n = full_length(&o, &a);
     let skel = Skeleton::new(&body, &betas).unwrap();
-    for b in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-        let p = script::bend(
-            &crate::skeleton::Posture::standing(),
-            script::Bend { squat: b.0, stoop: b.1 },
-        );
-        let pose = p.pose(&ctx.root);
-        let tr = ctx.place(&ctx.dims, &pose, [0.0, 0.0], true);
-        let fk = skel.fk(&pose, &tr);
-        let h = |k: usize| format!("{:.2},{:.2},{:.2}", fk.pos[k].x, -fk.pos[k].y, fk.pos[k].z);
-        println!(
-            "bend {b:?}: pelvis {} spine3 {} lsh {} head {} lknee {} lankle {} ltoe {}",
-            h(0),
-            h(9),
-            h(16),
-            h(15),
-            h(4),
-            h(7),
-            h(10)
-        );
-    }
-    let mut prev: Option<Vec<Vector3<f64>>> = None;
+    let mut prev: Option<(Vec<Vector3<f64>>, Vec<f64>)> = None;
+    let (f0, f1): (usize, usize) = (
+        std::env::var("F0").map(|s| s.parse().unwrap()).unwrap_or(0),
+        std::env::var("F1").map(|s| s.parse().unwrap()).unwrap_or(n),
+    );
     for i in 0..n {
         let t = i as f64 / 30.0;
         let s = script_time(t, (n - 1) as f64 / 30.0, ctx.beh.script_len());
@@ -302,89 +404,45 @@ fn debug_pair() {
         let (jm, dj) = prev.as_ref().map_or((0, 0.0), |p| {
             fk.pos
                 .iter()
-                .zip(p)
+                .zip(&p.0)
                 .enumerate()
                 .map(|(k, (a, b))| (k, (a - b).norm()))
                 .fold((0, 0.0), |x, y| if y.1 > x.1 { y } else { x })
         });
-        let dom = |v: usize| {
-            body.weights[v].iter().fold((0u16, f64::MIN), |a, b| if b.1 > a.1 { *b } else { a }).0
-        };
-        let (pen, pj) = ctx
-            .collider
-            .deepest(&sol.object, &sol.verts, 0.0)
-            .map_or((0.0, 99), |d| (d.depth, dom(d.vertex)));
-        println!(
-            "{i:3} s {s:.3} w {:.2} l {:.2} jump {dj:.3} (joint {jm}) pen {pen:.4} (joint {pj}) obj {:?} pelvis {:?}",
-            key.contacts.first().map_or(0.0, |c| c.weight),
-            key.lift_amount,
-            sol.object.t.as_slice(),
-            fk.pos[0].as_slice()
-        );
-        if std::env::var("CONT").is_ok() {
-            for c in &key.contacts {
-                let (jj, off) = ctx.contact_joint(c.effector);
-                let n = sol.object.r * c.normal;
-                let tgt = sol.object.apply(&c.point) + n * off;
-                let axis =
-                    ctx.plan.contacts.iter().find(|x| x.effector == c.effector).unwrap().palm;
-                println!(
-                    "    {:?} w {:.2} pos err {:.4} axis err {:.3}",
-                    c.effector,
-                    c.weight,
-                    (fk.pos[jj] - tgt).norm(),
-                    (fk.rot[jj] * axis - n).norm()
-                );
-                if c.effector != Effector::RightFoot {
-                    let (sh, el, wr) =
-                        if c.effector == Effector::LeftHand { (16, 18, 20) } else { (17, 19, 21) };
-                    let [ru, rf] = ctx.dims.arm_r;
-                    let pts = [
-                        (sh, el, 0.5, ru),
-                        (el, wr, 0.0, rf),
-                        (el, wr, 0.5, rf),
-                        (el, wr, 1.0, rf),
-                    ];
-                    let v: Vec<String> = pts
-                        .iter()
-                        .map(|&(a, b, t, r)| {
-                            let p = fk.pos[a] * (1.0 - t) + fk.pos[b] * t;
-                            format!("{:.3}", ctx.collider.sd_grad(&sol.object, &p).0 - r - 0.008)
-                        })
-                        .collect();
-                    println!(
-                        "      avoid slack {v:?} (r {ru:.3} {rf:.3} palm {:.3})",
-                        ctx.dims.palm_r
-                    );
-                    let q = |k: usize| {
+        let pen = ctx.collider.deepest(&sol.object, &sol.verts, 0.0).map_or((0.0, 99), |d| {
+            (
+                d.depth,
+                body.weights[d.vertex]
+                    .iter()
+                    .fold((0u16, f64::MIN), |a, b| if b.1 > a.1 { *b } else { a })
+                    .0,
+            )
+        });
+        if i >= f0 && i <= f1 {
+            let dq: Vec<String> = prev.as_ref().map_or(vec![], |p| {
+                (16..24)
+                    .map(|k| {
                         format!(
-                            "{:.2},{:.2},{:.2}",
-                            sol.pose[3 * k],
-                            sol.pose[3 * k + 1],
-                            sol.pose[3 * k + 2]
+                            "{:.2}",
+                            (0..3)
+                                .map(|c| (sol.pose[3 * k + c] - p.1[3 * k + c]).powi(2))
+                                .sum::<f64>()
+                                .sqrt()
                         )
-                    };
-                    println!("      shoulder {} elbow {} wrist {}", q(sh), q(el), q(wr));
-                }
-            }
-        }
-        if std::env::var("DUMP").is_ok() {
-            let q = |k: usize| {
-                format!(
-                    "{:.2},{:.2},{:.2}",
-                    sol.pose[3 * k],
-                    sol.pose[3 * k + 1],
-                    sol.pose[3 * k + 2]
-                )
-            };
+                    })
+                    .collect()
+            });
             println!(
-                "    rhip {} rknee {} rankle {} foot {:?}",
-                q(2),
-                q(5),
-                q(8),
-                fk.pos[j::R_FOOT].as_slice()
+                "{i:3} s {s:.3} w {:.2} l {:.2} jump {dj:.3} (j{jm}) pen {:.4} (J{}) obj {:.3?} pel {:.3?} dq {:?}",
+                key.contacts.first().map_or(0.0, |c| c.weight),
+                key.lift_amount,
+                pen.0,
+                pen.1,
+                sol.object.t.as_slice(),
+                fk.pos[0].as_slice(),
+                dq
             );
         }
-        prev = Some(fk.pos.clone());
+        prev = Some((fk.pos.clone(), sol.pose.clone()));
     }
 }
