@@ -265,16 +265,22 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     let rays = PixelRays::new(&table);
     let clock = StageClock::default();
     let writer = Writer::new()?;
-    let mut models: Vec<ObjectModel> = Vec::new();
+    let mut names: Vec<&str> = Vec::new();
     for p in &plan {
-        if !models.iter().any(|m| m.name == p.object) {
-            let m = objects::build(&p.object)?;
+        if !names.contains(&p.object.as_str()) {
+            names.push(&p.object);
+        }
+    }
+    let models: Vec<ObjectModel> = names
+        .par_iter()
+        .map(|name| {
+            let m = objects::build(name)?;
             w::write_template(out, &m.name, &m.simplified.mesh).map_err(data_err)?;
             let obj_path = root.object_dir(&m.name).join(format!("{}.obj", m.name));
             w::write_bytes(&obj_path, obj_text(&m.full.mesh).as_bytes()).map_err(data_err)?;
-            models.push(m);
-        }
-    }
+            Ok(m)
+        })
+        .collect::<Result<_>>()?;
     let mut dates: Vec<&str> = plan.iter().map(|p| p.date.as_str()).collect();
     dates.sort();
     dates.dedup();
@@ -292,12 +298,21 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     w::write_split(out, &split).map_err(data_err)?;
     let bar = behave_jobs::progress::bar((plan.len() * cfg.frames) as u64, "synth");
     let mut summary = Summary::default();
-    for (si, p) in plan.iter().enumerate() {
-        let model = models
-            .iter()
-            .find(|m| m.name == p.object)
-            .ok_or_else(|| SynthError::Other("object model missing".into()))?;
-        let s = sequence(cfg, out, si, p, model, &rays, &clock, &writer, &bar)?;
+    // Sequences run side by side (each with its frames in parallel), so one sequence's serial
+    // set-up (body, motion, room renders) overlaps another's frames.
+    let done: Vec<Result<Summary>> = plan
+        .par_iter()
+        .enumerate()
+        .map(|(si, p)| {
+            let model = models
+                .iter()
+                .find(|m| m.name == p.object)
+                .ok_or_else(|| SynthError::Other("object model missing".into()))?;
+            sequence(cfg, out, si, p, model, &rays, &clock, &writer, &bar)
+        })
+        .collect();
+    for (p, s) in plan.iter().zip(done) {
+        let s = s?;
         summary.frames_written += s.frames_written;
         summary.frames_skipped += s.frames_skipped;
         summary.sequences.push(p.name.clone());
