@@ -45,6 +45,10 @@ pub struct SynthArgs {
     /// mask edges); BEHAVE's reader and behave-rs try the `.png` names first.
     #[arg(long)]
     pub png_masks: bool,
+    /// Comma-separated sensor effects to turn off, the others staying on: depth-noise,
+    /// dropouts, flying-pixels, mask-errors, jpeg-masks, keypoint-noise, keypoint-swaps.
+    #[arg(long, value_delimiter = ',')]
+    pub sensor_off: Vec<String>,
     /// Add lens distortion to the cameras.
     #[arg(long)]
     pub distortion: bool,
@@ -82,6 +86,9 @@ pub fn run_synth(args: SynthArgs) -> anyhow::Result<()> {
     let mut sensor = if args.clean { SensorOptions::clean() } else { SensorOptions::realistic() };
     if args.png_masks {
         sensor.jpeg_masks = false;
+    }
+    for e in args.sensor_off.iter().map(|s| s.trim()).filter(|s| !s.is_empty()) {
+        sensor.disable(e).map_err(|m| anyhow::anyhow!("--sensor-off: {m}"))?;
     }
     let cfg = SynthConfig {
         sequences: args.sequences,

@@ -1,5 +1,6 @@
-//! Kinect sensor effects on the rendered depth and masks. Each is switchable; all are on by
-//! default and `--clean` turns them all off.
+//! Kinect sensor effects on the rendered depth and masks. Each is switchable (`behave synth
+//! --sensor-off <effect,...>`, names in [`EFFECTS`]); all are on by default and `--clean` turns
+//! them all off.
 //!
 //! Defaults, from the Azure Kinect DK depth specification (systematic error < 11 mm + 0.1 % of
 //! the distance, random error σ ≤ 17 mm):
@@ -25,6 +26,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Geometric};
 use std::sync::OnceLock;
+
+/// The names of the switchable effects, for [`SensorOptions::disable`].
+pub const EFFECTS: [&str; 7] = [
+    "depth-noise",
+    "dropouts",
+    "flying-pixels",
+    "mask-errors",
+    "jpeg-masks",
+    "keypoint-noise",
+    "keypoint-swaps",
+];
 
 /// Which sensor effects are applied.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,6 +81,27 @@ impl SensorOptions {
             keypoint_sigma: 0.0,
             keypoint_swap: 0.0,
         }
+    }
+
+    /// Turns off one effect by its name in [`EFFECTS`] (`behave synth --sensor-off`); errors
+    /// name the unknown effect and list the known ones.
+    pub fn disable(&mut self, effect: &str) -> Result<(), String> {
+        match effect {
+            "depth-noise" => self.depth_noise = false,
+            "dropouts" => self.dropouts = false,
+            "flying-pixels" => self.flying_pixels = false,
+            "mask-errors" => self.mask_errors = false,
+            "jpeg-masks" => self.jpeg_masks = false,
+            "keypoint-noise" => self.keypoint_sigma = 0.0,
+            "keypoint-swaps" => self.keypoint_swap = 0.0,
+            other => {
+                return Err(format!(
+                    "unknown sensor effect `{other}`; known: {}",
+                    EFFECTS.join(", ")
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -359,6 +392,32 @@ pub fn mask_with_errors(
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    #[test]
+    fn each_effect_switches_off_alone() {
+        for name in EFFECTS {
+            let mut o = SensorOptions::realistic();
+            o.disable(name).unwrap();
+            assert_ne!(o, SensorOptions::realistic(), "{name} changed nothing");
+            // Exactly one field differs from the default.
+            let c = SensorOptions::clean();
+            let off = [
+                o.depth_noise == c.depth_noise,
+                o.dropouts == c.dropouts,
+                o.flying_pixels == c.flying_pixels,
+                o.mask_errors == c.mask_errors,
+                o.jpeg_masks == c.jpeg_masks,
+                o.keypoint_sigma == c.keypoint_sigma,
+                o.keypoint_swap == c.keypoint_swap,
+            ];
+            assert_eq!(off.iter().filter(|&&x| x).count(), 1, "{name}");
+        }
+        let mut all = SensorOptions::realistic();
+        EFFECTS.iter().for_each(|e| all.disable(e).unwrap());
+        assert_eq!(all, SensorOptions::clean());
+        let e = SensorOptions::realistic().disable("rain").unwrap_err();
+        assert!(e.contains("rain") && e.contains("flying-pixels"), "{e}");
+    }
 
     #[test]
     fn clean_depth_is_exact_mm_and_noise_is_as_documented() {
