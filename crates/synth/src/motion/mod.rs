@@ -330,7 +330,7 @@ impl<'a> Ctx<'a> {
                 hands.push(goal);
                 let left = c.effector == Effector::LeftHand;
                 dofs.extend(arm_dofs(left));
-                mu.extend([0.005; 4]);
+                mu.extend([0.015, 0.015, 0.015, 0.005]);
                 let (sh, el, wr) = if left {
                     (j::L_SHOULDER, j::L_ELBOW, j::L_WRIST)
                 } else {

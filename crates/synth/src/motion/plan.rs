@@ -458,8 +458,7 @@ impl Ctx<'_> {
             r = script::yaw(-std::f64::consts::FRAC_PI_2);
         }
         let hp = r * o.handle;
-        let at = |gap: f64| Rigid { r, t: Vector3::new(-0.22 - hp.x, 0.0, -gap - hp.z) };
-        // Hanging at the side: x range of the turned object.
+        // x range of the turned object.
         let corners: Vec<Vector3<f64>> = (0..8)
             .map(|k| {
                 let p = Vector3::new(
@@ -471,6 +470,12 @@ impl Ctx<'_> {
             })
             .collect();
         let max_x = corners.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+        // On the floor at the right front: the handle 0.22 m right of the feet, or further
+        // where the object's inner side would come within 4 cm of the legs' width (the
+        // thighs keep it when the person squats).
+        let legs = self.dims.right_side(0.0, self.dims.pelvis_h);
+        let x = (-0.22 - hp.x).min(legs - 0.04 - max_x);
+        let at = |gap: f64| Rigid { r, t: Vector3::new(x, 0.0, -gap - hp.z) };
         let n = r * o.handle_n;
         let sh = self.dims.shoulder[1];
         let mut dy = 0.02f64;
