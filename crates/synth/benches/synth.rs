@@ -2,7 +2,8 @@
 //! (colour, depth, three masks, keypoints, fits, meshes, contacts), bytes written per frame,
 //! and where the time goes.
 //!
-//! - at 1 fps (BEHAVE's main release) and at 30 fps, on all threads, with the process CPU time
+//! - one sequence at 1 fps (BEHAVE's main release) and at 30 fps, and four sequences at 1 fps (a
+//!   dataset-like run), on all threads, with the process CPU time
 //!   per frame (what the rate would be on idle cores; the wall rate depends on the machine's load);
 //! - a per-stage breakdown (ms per written frame) on one thread, where the stages add up to
 //!   CPU time (see `behave_synth::stages`).
@@ -47,8 +48,19 @@ fn main() {
         "synth 640x480, 4 views, all outputs, open body, boxmedium lift; {} threads",
         rayon::current_num_threads()
     );
-    for (fps, frames, iters) in [(1.0, 6, 1), (30.0, 30, 2)] {
-        let cfg = config(fps, frames);
+    // A dataset-like run: several sequences (their set-up overlaps other sequences' frames).
+    let many = SynthConfig {
+        sequences: 4,
+        objects: ["boxmedium", "chairwood", "yogaball", "toolbox"].map(String::from).to_vec(),
+        ..config(1.0, 6)
+    };
+    let runs = [
+        ("1 sequence, fps 1", config(1.0, 6), 1),
+        ("1 sequence, fps 30", config(30.0, 30), 2),
+        ("4 sequences, fps 1", many, 1),
+    ];
+    for (what, cfg, iters) in runs {
+        let frames = cfg.sequences * cfg.frames;
         let mut last = Summary::default();
         let c0 = cpu_secs();
         let secs = median_secs(iters, || last = run(&cfg, "t"));
@@ -56,7 +68,7 @@ fn main() {
         // wall rate drops with the load, this does not.
         let cpu = (cpu_secs() - c0) / ((iters + 1) * frames) as f64;
         println!(
-            "  fps {fps:>2}: {:.2} frames/s ({:.2} s for {frames} frames incl. motion), {:.0} kB per frame; \
+            "  {what}: {:.2} frames/s ({:.2} s for {frames} frames incl. motion), {:.0} kB per frame; \
              CPU {:.0} ms per frame (= {:.1} frames/s on 2 idle cores if CPU-bound)",
             frames as f64 / secs,
             secs,
