@@ -21,9 +21,6 @@ pub struct Deepest {
     pub depth: f64,
     /// Direction (frame of the query) that moves the object out of the vertex, unit.
     pub out: Vector3<f64>,
-    /// Index of the vertex (read by the motion tests' diagnostics).
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub vertex: usize,
 }
 
 impl Collider {
@@ -42,8 +39,8 @@ impl Collider {
         let inv = object.inverse();
         let m = margin + 1e-3;
         let (lo, hi) = (self.lo.add_scalar(-m), self.hi.add_scalar(m));
-        let mut best: Option<(f32, Vector3<f64>, usize)> = None;
-        for (k, v) in verts.iter().enumerate() {
+        let mut best: Option<(f32, Vector3<f64>)> = None;
+        for v in verts {
             let q = inv.apply(&Vector3::from(*v));
             if (0..3).any(|k| q[k] < lo[k] || q[k] > hi[k]) {
                 continue;
@@ -59,13 +56,13 @@ impl Collider {
                     (cp.point[2] - p[2]) as f64,
                 );
                 let dir = if d < 0.0 { -to_surface } else { to_surface };
-                best = Some((d, dir, k));
+                best = Some((d, dir));
             }
         }
-        best.map(|(d, dir, vertex)| {
+        best.map(|(d, dir)| {
             let n = dir.norm();
             let out = if n > 1e-9 { object.r * (dir / n) } else { object.r * Vector3::z() };
-            Deepest { depth: d as f64, out, vertex }
+            Deepest { depth: d as f64, out }
         })
     }
 

@@ -20,8 +20,9 @@ fn full_length(obj: &str, action: &str) -> usize {
     (behaviour(obj, action).unwrap().script_len() * MOTION_FPS).round() as usize + 1
 }
 
+/// Simulates `n` frames of `obj`/`action` (the survey's person) and asserts every check.
 fn check(obj: &str, action: &str, n: usize) {
-    let r = measure(obj, action, n);
+    let r = measure(obj, action, n, SURVEYED);
     assert!(r.failures().is_empty(), "{}", r.failures().join("\n"));
 }
 
@@ -29,7 +30,8 @@ fn check(obj: &str, action: &str, n: usize) {
 #[derive(Debug, Default)]
 struct Report {
     pair: String,
-    /// Most negative signed distance of a body vertex to the object, metres, and its frame.
+    /// Most negative signed distance of a body vertex to the object, metres (at most 0.05: the
+    /// vertices farther from the object's box are not measured), and its frame.
     penetration: (f32, usize),
     /// Lowest body point above the floor, metres.
     low: (f64, usize),
@@ -108,19 +110,28 @@ impl Report {
     }
 }
 
-/// Simulates `n` frames at 30 fps with the capsule body and measures every check on every frame.
-fn measure(obj: &str, action: &str, n: usize) -> Report {
-    let body = capsule_body(Gender::Male);
-    let betas = subject_betas(2);
+/// A simulated person: the capsule body's gender, the subject (shape) and the sequence seed.
+type Who = (Gender, u32, u64);
+/// The person of the survey.
+const SURVEYED: Who = (Gender::Male, 2, 7);
+
+/// Simulates `n` frames at 30 fps of `who` (the capsule body) and measures every check on every
+/// frame.
+fn measure(obj: &str, action: &str, n: usize, who: Who) -> Report {
+    let (gender, subject, seed) = who;
+    let body = capsule_body(gender);
+    let betas = subject_betas(subject);
     let model = objects::build(obj).unwrap();
     let rig = Rig::new("Date04", 640, 480, false).unwrap();
-    let frames = simulate(&body, &betas, &model, action, &rig, n, 7).unwrap();
+    let frames = simulate(&body, &betas, &model, action, &rig, n, seed).unwrap();
     assert_eq!(frames.len(), n);
     let skel = Skeleton::new(&body, &betas).unwrap();
     let g = gravity();
     // Signed distances are invariant under the object's rigid motion: index the template once
     // and bring the body into the template frame.
     let index = MeshIndex::new(&model.simplified.mesh).unwrap();
+    let (lo, hi) = model.simplified.mesh.bounds();
+    const NEAR: f32 = 0.05;
     let mut r = Report {
         pair: format!("{obj}/{action}"),
         penetration: (f32::MAX, 0),
@@ -140,12 +151,14 @@ fn measure(obj: &str, action: &str, n: usize) -> Report {
     for (i, f) in frames.iter().enumerate() {
         let posed = body.forward(&f.params).unwrap();
         let inv = f.object.inverse();
+        // Only vertices within `NEAR` of the object's box can be nearer than that to it.
         let pts: Vec<[f32; 3]> = posed
             .vertices
             .iter()
             .map(|v| inv.apply(&Vector3::from(*v)).map(|x| x as f32).into())
+            .filter(|p: &[f32; 3]| (0..3).all(|k| p[k] > lo[k] - NEAR && p[k] < hi[k] + NEAR))
             .collect();
-        let worst = index.signed_distance_many(&pts).into_iter().fold(f32::MAX, f32::min);
+        let worst = index.signed_distance_many(&pts).into_iter().fold(NEAR, f32::min);
         if worst < r.penetration.0 {
             r.penetration = (worst, i);
         }
@@ -203,15 +216,17 @@ fn all_pairs() -> Vec<(&'static str, &'static str)> {
         .collect()
 }
 
-/// Measures `pairs` over their whole scripts on two threads; the reports in order.
-fn survey(pairs: &[(&str, &str)]) -> Vec<Report> {
+/// Measures `pairs` over their whole scripts with `who` on two threads; the reports in order.
+fn survey(pairs: &[(&str, &str)], who: Who) -> Vec<Report> {
     let half = pairs.len().div_ceil(2);
     std::thread::scope(|sc| {
         let jobs: Vec<_> = pairs
             .chunks(half.max(1))
             .map(|c| {
                 sc.spawn(move || {
-                    c.iter().map(|(o, a)| measure(o, a, full_length(o, a))).collect::<Vec<Report>>()
+                    c.iter()
+                        .map(|(o, a)| measure(o, a, full_length(o, a), who))
+                        .collect::<Vec<Report>>()
                 })
             })
             .collect();
@@ -222,7 +237,8 @@ fn survey(pairs: &[(&str, &str)]) -> Vec<Report> {
 }
 
 /// A representative subset of the object/action pairs (every behaviour) over their whole
-/// scripts, the capsule body. The full survey of all pairs is `survey_all_pairs`.
+/// scripts with another person than the survey's (the capsule body, female, subject 5's shape,
+/// another seed and so another placement).
 #[test]
 fn representative_pairs_are_plausible() {
     let pairs = [
@@ -242,7 +258,8 @@ fn representative_pairs_are_plausible() {
         ("keyboard", "typing"),
         ("tablesquare", "lift"),
     ];
-    let failed: Vec<String> = survey(&pairs).iter().flat_map(Report::failures).collect();
+    let failed: Vec<String> =
+        survey(&pairs, (Gender::Female, 5, 11)).iter().flat_map(Report::failures).collect();
     assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
 }
 
@@ -325,23 +342,20 @@ fn subject_shapes_are_distinct_and_stable() {
     }
 }
 
-/// Every object/action pair over its whole script; prints each pair's worst value of every
-/// check (run with `--nocapture` to see them).
+/// Every object/action pair over its whole script at 30 fps (subject 2, the capsule body): all
+/// pass every check. Prints each pair's worst value of every check and its frame (see
+/// `--nocapture`), the margins left to the thresholds.
 #[test]
-#[ignore = "survey of every object/action pair with the outcome of each; run with --ignored --nocapture"]
 fn survey_all_pairs() {
-    let reports = survey(&all_pairs());
+    let reports = survey(&all_pairs(), SURVEYED);
     let mut failed = Vec::new();
     for r in &reports {
         let f = r.failures();
         println!("SURVEY {} {}", r.line(), if f.is_empty() { "ok" } else { "FAIL" });
         failed.extend(f);
     }
-    println!(
-        "SURVEY {} of {} pairs pass",
-        reports.iter().filter(|r| r.failures().is_empty()).count(),
-        reports.len()
-    );
+    let ok = reports.iter().filter(|r| r.failures().is_empty()).count();
+    println!("SURVEY {ok} of {} pairs pass", reports.len());
     assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
 }
 
@@ -368,81 +382,4 @@ fn motion_cost_per_written_frame() {
         "MOTION the same at every 30 fps frame: {:.1} ms per 30 fps frame",
         secs * 1e3 / 151.0
     );
-}
-
-#[test]
-#[ignore = "scratch"]
-fn scratch_pair() {
-    let o = std::env::var("OBJ").unwrap_or("boxmedium".into());
-    let a = std::env::var("ACT").unwrap_or("lift".into());
-    let body = capsule_body(Gender::Male);
-    let betas = subject_betas(2);
-    let model = objects::build(&o).unwrap();
-    let rig = Rig::new("Date04", 640, 480, false).unwrap();
-    let ctx = Ctx::new(&body, &betas, &model, &a, &rig, 7).unwrap();
-    println!(
-        "plan rest {:?} hold {:?} bend {:?}",
-        ctx.plan.rest.t.as_slice(),
-        ctx.plan.hold.t.as_slice(),
-        ctx.plan.bend
-    );
-    for c in &ctx.plan.contacts {
-        println!("contact {:?} p {:?} n {:?}", c.effector, c.point.as_slice(), c.normal.as_slice());
-    }
-    let n = full_length(&o, &a);
-    let skel = Skeleton::new(&body, &betas).unwrap();
-    let mut prev: Option<(Vec<Vector3<f64>>, Vec<f64>)> = None;
-    let (f0, f1): (usize, usize) = (
-        std::env::var("F0").map(|s| s.parse().unwrap()).unwrap_or(0),
-        std::env::var("F1").map(|s| s.parse().unwrap()).unwrap_or(n),
-    );
-    for i in 0..n {
-        let t = i as f64 / 30.0;
-        let s = script_time(t, (n - 1) as f64 / 30.0, ctx.beh.script_len());
-        let (key, sol) = ctx.solve(s, t).unwrap();
-        let fk = skel.fk(&sol.pose, &sol.trans);
-        let (jm, dj) = prev.as_ref().map_or((0, 0.0), |p| {
-            fk.pos
-                .iter()
-                .zip(&p.0)
-                .enumerate()
-                .map(|(k, (a, b))| (k, (a - b).norm()))
-                .fold((0, 0.0), |x, y| if y.1 > x.1 { y } else { x })
-        });
-        let pen = ctx.collider.deepest(&sol.object, &sol.verts, 0.0).map_or((0.0, 99), |d| {
-            (
-                d.depth,
-                body.weights[d.vertex]
-                    .iter()
-                    .fold((0u16, f64::MIN), |a, b| if b.1 > a.1 { *b } else { a })
-                    .0,
-            )
-        });
-        if i >= f0 && i <= f1 {
-            let dq: Vec<String> = prev.as_ref().map_or(vec![], |p| {
-                (16..24)
-                    .map(|k| {
-                        format!(
-                            "{:.2}",
-                            (0..3)
-                                .map(|c| (sol.pose[3 * k + c] - p.1[3 * k + c]).powi(2))
-                                .sum::<f64>()
-                                .sqrt()
-                        )
-                    })
-                    .collect()
-            });
-            println!(
-                "{i:3} s {s:.3} w {:.2} l {:.2} jump {dj:.3} (j{jm}) pen {:.4} (J{}) obj {:.3?} pel {:.3?} dq {:?}",
-                key.contacts.first().map_or(0.0, |c| c.weight),
-                key.lift_amount,
-                pen.0,
-                pen.1,
-                sol.object.t.as_slice(),
-                fk.pos[0].as_slice(),
-                dq
-            );
-        }
-        prev = Some((fk.pos.clone(), sol.pose.clone()));
-    }
 }
