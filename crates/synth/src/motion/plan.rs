@@ -418,12 +418,26 @@ impl Ctx<'_> {
                 let (rest, bend) = self.floor_reach(&contacts, ahead, false, None);
                 Plan { rest: rest.clone(), hold: rest, contacts, bend, ..Plan::default() }
             }
-            Behaviour::Sit { .. } => {
-                // Seated with the knees 10 cm beyond the seat's front edge, the buttocks on it.
+            Behaviour::Sit { cycles } => {
+                // Seated with the knees 10 cm beyond the seat's front edge, the buttocks on it,
+                // and forward by as many centimetres (up to 5) as keep the back out of a backrest.
                 let thigh = (self.skel.rest[j::L_KNEE] - self.skel.rest[j::L_HIP]).norm();
                 let (front, preferred) = (-o.depth / 2.0, o.seat_z - o.centre.z + 0.04);
                 let seat = preferred.min(front + thigh - 0.10).max(front + 0.10);
-                Plan { seat, ..Plan::default() }
+                let mut plan = Plan { seat, ..Plan::default() };
+                // The middle of the first sit (see `script::key`).
+                let s = 0.55 / cycles.max(1) as f64;
+                for _ in 0..5 {
+                    let key = script::key(self.beh, &plan, &self.info, s, 0.0);
+                    let Ok((_, sol)) = self.solve_with(key) else { break };
+                    if plan.seat - 0.01 < front + 0.10
+                        || self.collider.deepest(&sol.object, &sol.verts, -0.002).is_none()
+                    {
+                        break;
+                    }
+                    plan.seat -= 0.01;
+                }
+                plan
             }
             Behaviour::Back => {
                 // The side facing the back (+z) just behind the back at the pack's heights.

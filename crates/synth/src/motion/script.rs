@@ -365,7 +365,7 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
             k.lift_amount = l;
         }
         Behaviour::Slide { dist, foot, .. } => {
-            let w = bump(s, 0.10, 0.24, 0.78, 0.90);
+            let w = bump(s, 0.10, 0.24, 0.78, 0.94);
             let bw = bump(s, 0.0, 0.22, 0.80, 1.0);
             let moved = dist * ramp(s, 0.25, 0.78);
             let moving = bump(s, 0.22, 0.30, 0.73, 0.81) * (!foot) as i32 as f64;
