@@ -347,9 +347,12 @@ impl Ctx<'_> {
         let ez = Vector3::z();
         match self.beh {
             Behaviour::TwoHands { hug, play, start_lifted, .. } => {
-                // Long objects are held by their ends, pointing away from the body.
+                // Long objects are held by their ends, pointing away from the body; chairs (the
+                // seat well below the top) with the backrest away, out of the stooping head's way.
                 let r = if o.width > 0.5 && o.depth < 0.5 {
                     script::yaw(std::f64::consts::FRAC_PI_2)
+                } else if o.seat_h < 0.8 * o.height {
+                    script::yaw(std::f64::consts::PI)
                 } else {
                     ident
                 };
