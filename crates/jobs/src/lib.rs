@@ -36,43 +36,6 @@ pub fn atomic_write_with(
     path: &Path,
     write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), JobError> {
-    write_via_temp(path, true, write)
-}
-
-/// Like [`atomic_write`] without the `fsync`: the file is complete or absent for readers and
-/// after a killed process (the page cache survives a kill), but it is durable across a power
-/// loss only after a later [`sync_filesystem`]. Use it for many files of one unit of work that
-/// end with one [`sync_filesystem`] and a completion marker written with [`atomic_write`]: one
-/// journal commit instead of one per file.
-pub fn atomic_write_unsynced(path: &Path, bytes: &[u8]) -> Result<(), JobError> {
-    write_via_temp(path, false, |f| f.write_all(bytes))
-}
-
-/// Flushes every written file of the filesystem holding `path` to disk (`syncfs(2)` on Linux;
-/// elsewhere an `fsync` of `path`, which must then be the file to flush).
-pub fn sync_filesystem(path: &Path) -> Result<(), JobError> {
-    let io = |source| JobError::Io { path: path.to_path_buf(), source };
-    let file = std::fs::File::open(path).map_err(io)?;
-    #[cfg(target_os = "linux")]
-    {
-        use std::os::fd::AsRawFd;
-        // SAFETY: `syncfs` only reads the descriptor, which `file` keeps open for the call.
-        if unsafe { libc::syncfs(file.as_raw_fd()) } != 0 {
-            return Err(io(std::io::Error::last_os_error()));
-        }
-        Ok(())
-    }
-    #[cfg(not(target_os = "linux"))]
-    {
-        file.sync_all().map_err(io)
-    }
-}
-
-fn write_via_temp(
-    path: &Path,
-    sync: bool,
-    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
-) -> Result<(), JobError> {
     let io = |source| JobError::Io { path: path.to_path_buf(), source };
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(io)?;
@@ -85,9 +48,7 @@ fn write_via_temp(
         let mut w = std::io::BufWriter::new(file);
         write(&mut w)?;
         let file = w.into_inner().map_err(|e| e.into_error())?;
-        if sync {
-            file.sync_all()?;
-        }
+        file.sync_all()?;
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -202,22 +163,6 @@ mod tests {
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
         let names: Vec<_> = std::fs::read_dir(p.parent().unwrap()).unwrap().collect();
         assert_eq!(names.len(), 1, "temporary file left behind");
-    }
-
-    #[test]
-    fn unsynced_write_then_sync_and_errors_name_the_path() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("a/b.bin");
-        atomic_write_unsynced(&p, b"one").unwrap();
-        atomic_write_unsynced(&p, b"two").unwrap();
-        assert_eq!(std::fs::read(&p).unwrap(), b"two");
-        let left: Vec<_> = std::fs::read_dir(p.parent().unwrap()).unwrap().collect();
-        assert_eq!(left.len(), 1, "a temporary file was left behind");
-        sync_filesystem(&p).unwrap();
-        sync_filesystem(dir.path()).unwrap();
-        let missing = dir.path().join("nope");
-        let e = sync_filesystem(&missing).unwrap_err().to_string();
-        assert!(e.contains("nope"), "{e}");
     }
 
     #[test]

@@ -517,12 +517,6 @@ fn folder_bytes(dir: &Path) -> u64 {
         .sum()
 }
 
-/// Writes a per-frame file atomically without its own `fsync` (see the frame's marker in
-/// [`frame`]); returns 0 bytes (the frame's size is counted from its folder at the end).
-fn unsynced(path: &Path, bytes: &[u8]) -> Result<u64> {
-    behave_jobs::atomic_write_unsynced(path, bytes).map(|()| 0).map_err(data_err)
-}
-
 /// Computes one frame and queues its files on `batch`; the person fit (the completion marker)
 /// is the batch's final job.
 #[allow(clippy::too_many_arguments)]
@@ -598,7 +592,7 @@ fn frame(
             let c = c.map_err(data_err)?;
             let bytes = contacts::to_npz_bytes(&c).map_err(data_err)?;
             let path = fp.object_contact_npz(sc.folder);
-            batch.add(move || unsynced(&path, &bytes));
+            batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
             clock.stop(Stage::Contacts, t);
             Ok(())
         },
@@ -609,12 +603,9 @@ fn frame(
     batch.add(move || {
         w::write_object_fit(&fp1, &folder, &obj_pose, Some(&obj_mesh)).map(|()| 0).map_err(data_err)
     });
-    // The person fit is written last: its mesh marks the frame as complete. One filesystem
-    // sync before it makes the frame's unsynced files durable together (one journal commit
-    // instead of one `fsync` per file), so a marker that survives a power loss vouches for them.
+    // The person fit is written last: its mesh marks the frame as complete.
     let fp2 = fp.clone();
     batch.close(move || {
-        behave_jobs::sync_filesystem(&fp2.dir).map_err(data_err)?;
         w::write_person_fit(&fp2, &smplh, Some(&body_mesh)).map_err(data_err)?;
         Ok(folder_bytes(&fp2.dir))
     });
@@ -687,7 +678,7 @@ fn view(
     }
     for (name, bytes) in files {
         let path = fp.file(&name);
-        batch.add(move || unsynced(&path, &bytes));
+        batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
     }
     Ok(())
 }

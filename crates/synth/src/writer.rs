@@ -1,21 +1,19 @@
 //! Background file writing: the simulator's per-frame files are handed to a few I/O threads so
 //! the compute threads never wait for the disk.
 //!
-//! Every file is written atomically (temporary file + rename), so a killed run never leaves a
-//! half-written file. Durability against a power loss costs one filesystem sync per frame, not
-//! one `fsync` per file: the frame's ~30 files are written unsynced
-//! ([`behave_jobs::atomic_write_unsynced`]), and its final job syncs the filesystem
-//! ([`behave_jobs::sync_filesystem`]) before writing the completion marker with an `fsync`.
-//! Per-file `fsync`s cost a journal commit each: with them the I/O threads used about 40 ms of
-//! CPU per frame, a quarter of the simulator's total.
+//! Every file is still written with [`behave_jobs::atomic_write`] (temporary file, `fsync`,
+//! rename), so durability and atomicity are unchanged; only the waiting moves. An `fsync` costs
+//! a few milliseconds and a frame has about 30 files, which on 2 cores used to block the compute
+//! threads longer than computing the frame; concurrent `fsync`s also share journal commits
+//! (about 1 ms per file with 4 in flight instead of 6 ms one at a time on ext4).
 //!
 //! Ordering: a [`Batch`] (one frame) runs its files in any order on any I/O thread and its
 //! *final* job (the frame's completion marker, the person fit) only after all of them
 //! succeeded, so a frame whose marker exists is complete. After a failure the marker is never
 //! written and [`Writer::finish`] reports the first error.
 //!
-//! The I/O threads are plain OS threads outside rayon's pool: they mostly sleep in the sync and
-//! use little CPU. The queue is bounded, so the
+//! The I/O threads are plain OS threads outside rayon's pool: they sleep in `fsync` and use
+//! little CPU, so they do not compete with the compute threads. The queue is bounded, so the
 //! compute side blocks (instead of buffering without limit) when the disk falls behind.
 
 use crate::error::{Result, SynthError};
