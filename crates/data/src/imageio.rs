@@ -91,7 +91,10 @@ fn check_len(n: usize, width: u32, height: u32, per_pixel: usize, what: &str) ->
 /// Encodes depth (mm) as a 16-bit grayscale PNG.
 pub fn encode_depth_png(width: u32, height: u32, depth_mm: &[u16]) -> Result<Vec<u8>> {
     check_len(depth_mm.len(), width, height, 1, "depth")?;
-    let bytes: Vec<u8> = depth_mm.iter().flat_map(|d| d.to_ne_bytes()).collect();
+    let mut bytes = vec![0u8; 2 * depth_mm.len()];
+    for (b, d) in bytes.chunks_exact_mut(2).zip(depth_mm) {
+        b.copy_from_slice(&d.to_ne_bytes());
+    }
     let mut out = Vec::new();
     PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
         .write_image(&bytes, width, height, ExtendedColorType::L16)
