@@ -47,8 +47,9 @@ pub const MAX_PENETRATION: f32 = 0.006;
 /// Penetration of the body into a carried object beyond which the solver pushes the object out
 /// (to this depth), metres.
 const PUSH_DEPTH: f64 = 0.004;
-/// Largest shoulder–hand distance while lifting, as a fraction of the arm's length.
-const HOLD_REACH: f64 = 0.92;
+/// Largest shoulder–hand distance while lifting and holding, as a fraction of the arm's length
+/// (the layout's reach, so a hold it plans needs no bend).
+const HOLD_REACH: f64 = 0.94;
 /// Clearance between the palm and the surface it holds, metres (the palm joint sits the palm's
 /// half-thickness, measured on the body, plus this from the surface).
 pub const PALM_GAP: f64 = 0.0015;
@@ -427,10 +428,10 @@ impl<'a> Ctx<'a> {
         Ok((key, Solved { pose, trans, object, verts }))
     }
 
-    /// The key's posture bent by the least fraction of `full` (at least `least`) that brings
-    /// the hands' targets on `object` within reach of the shoulders, or, where no fraction does,
-    /// the one that brings them nearest (so the bend is a continuous function of the targets:
-    /// bending further does not help a target above the shoulders).
+    /// The key's posture bent by about the least fraction of `full` (at least `least`) that
+    /// brings the hands' targets on `object` within reach of the shoulders, as a continuous
+    /// function of the targets; a target that bending does not bring nearer (above the
+    /// shoulders) leaves the bend at `least`.
     fn bend_to_reach(&self, key: &Key, full: script::Bend, least: f64, object: &Rigid) -> Posture {
         let targets: Vec<(usize, Vector3<f64>)> = key
             .contacts
@@ -453,35 +454,24 @@ impl<'a> Ctx<'a> {
                 .map(|(sh, p)| (p - f.pos[*sh]).norm() / (HOLD_REACH * self.dims.arm))
                 .fold(0.0, f64::max)
         };
-        if targets.is_empty() || least >= 1.0 || ratio(least) <= 1.0 {
+        if targets.is_empty() || least >= 1.0 {
             return posture(least);
         }
-        // The first of a few bends that reaches, then bisection below it (reach grows with the
-        // bend up to there); else the nearest, refined by golden section.
-        const N: usize = 8;
-        let ks: Vec<f64> = (0..=N).map(|i| least + (1.0 - least) * i as f64 / N as f64).collect();
-        let rs: Vec<f64> = ks.iter().skip(1).map(|&k| ratio(k)).collect();
-        if let Some(i) = rs.iter().position(|&r| r <= 1.0) {
-            let (mut lo, mut hi) = (ks[i], ks[i + 1]);
-            for _ in 0..9 {
-                let mid = 0.5 * (lo + hi);
-                if ratio(mid) <= 1.0 { hi = mid } else { lo = mid }
+        // Damped Gauss–Newton steps on the overshoot (ratio − 1)₊ from `least`, a fixed number:
+        // every step is a continuous function of the targets, so is the bend (a search for the
+        // least bend that reaches jumps where the ratio is nearly flat in the bend, and between
+        // minima). A bend that does not bring the targets nearer is not taken.
+        let mut k = least;
+        for _ in 0..10 {
+            let r = ratio(k);
+            if r <= 1.0 {
+                break; // the step would be zero
             }
-            return posture(hi);
+            const H: f64 = 0.02;
+            let slope = (ratio(k + H) - r) / H;
+            k = (k + (r - 1.0) * (-slope).max(0.0) / (slope * slope + 0.05)).min(1.0);
         }
-        let best = rs
-            .iter()
-            .enumerate()
-            .fold((0, f64::MAX), |a, (i, &r)| if r < a.1 { (i, r) } else { a })
-            .0
-            + 1;
-        let (mut lo, mut hi) = (ks[best - 1], ks[(best + 1).min(N)]);
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        for _ in 0..12 {
-            let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
-            if ratio(a) < ratio(b) { hi = b } else { lo = a }
-        }
-        posture(0.5 * (lo + hi))
+        posture(k)
     }
 
     /// The joint an effector drives and its distance from the surface it touches, metres.
