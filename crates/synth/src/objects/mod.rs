@@ -2,9 +2,10 @@
 //!
 //! Each object is a union of closed primitives (boxes, cylinders, spheres, tori, tubes, cups;
 //! see [`prims`]) with a part id per face for colouring. Two meshes are built from the same
-//! recipe at different edge lengths: the *simplified template* (`<obj>_f1000.ply` and friends,
-//! about 1000 vertices; 2500 for the chairs, 2000 for `tablesquare`) whose mean BEHAVE uses to
-//! centre the fits, and a denser *full mesh* (`<obj>.obj`, about 4× the vertices).
+//! recipe at different edge lengths: the *simplified template* (`<obj>_f1000.ply` and friends:
+//! about 1000 faces, as BEHAVE's `_fXXXX` suffix counts the faces of its decimated scans; 2500
+//! for the chairs, 2000 for `tablesquare`) whose mean BEHAVE uses to centre the fits, and a
+//! denser *full mesh* (`<obj>.obj`, about 4× the faces).
 //! Frame: see [`catalog`] (y down, standing on `y = 0`).
 //!
 //! Dimensions (metres, width x × height y × depth z of the main parts; chosen from typical
@@ -32,9 +33,6 @@
 //! | trashbin | Ø 0.30 × 0.36, wall 8 mm | open cup with a rolled rim |
 //! | yogaball | Ø 0.65 | sphere |
 //! | yogamat | rolled: Ø 0.15 × 0.61, core Ø 0.05 | tube with two straps |
-//!
-//! Note: BEHAVE's `_f1000` suffix counts *faces* of a decimated scan; here the simplified
-//! template targets the vertex counts given above, which keeps thin parts (legs) round.
 
 pub mod catalog;
 pub mod prims;
@@ -69,7 +67,7 @@ pub struct ObjectModel {
     pub parts: Vec<catalog::Part>,
 }
 
-/// Target vertex count of the simplified template (see module docs).
+/// Target face count of the simplified template, the `_fXXXX` of its file name.
 pub fn simplified_target(name: &str) -> usize {
     match name {
         "chairblack" | "chairwood" => 2500,
@@ -106,7 +104,7 @@ fn to_part_mesh(b: prims::PartBuilder) -> PartMesh {
     }
 }
 
-/// Builds object `name` with about `target` vertices by bisecting the edge length (log scale).
+/// Builds object `name` with about `target` faces by bisecting the edge length (log scale).
 fn build_with_target(name: &str, target: usize) -> Result<PartMesh> {
     let mut best: Option<(usize, prims::PartBuilder)> = None;
     let (mut lo, mut hi) = (0.002f64.ln(), 0.2f64.ln());
@@ -114,7 +112,7 @@ fn build_with_target(name: &str, target: usize) -> Result<PartMesh> {
         let mid = 0.5 * (lo + hi);
         let (b, _) = catalog::build(name, mid.exp())
             .ok_or_else(|| SynthError::Arg(format!("unknown object `{name}`")))?;
-        let n = b.vertices.len();
+        let n = b.faces.len();
         let err = n.abs_diff(target);
         if best.as_ref().is_none_or(|(e, _)| err < *e) {
             best = Some((err, b));
@@ -197,9 +195,9 @@ mod tests {
         for name in OBJECT_NAMES {
             let m = build(name).unwrap();
             let t = simplified_target(name);
-            let n = m.simplified.mesh.vertices.len();
-            assert!(n.abs_diff(t) * 100 <= t * 25, "{name}: {n} vertices, target {t}");
-            assert!(m.full.mesh.vertices.len() > 2 * n, "{name}: full mesh not denser");
+            let n = m.simplified.mesh.faces.len();
+            assert!(n.abs_diff(t) * 100 <= t * 10, "{name}: {n} faces, target {t}");
+            assert!(m.full.mesh.faces.len() > 2 * n, "{name}: full mesh not denser");
             assert_eq!(m.simplified.face_parts.len(), m.simplified.mesh.faces.len());
             assert!(m.simplified.face_parts.iter().all(|&p| (p as usize) < m.parts.len()));
             for pm in [&m.simplified, &m.full] {
