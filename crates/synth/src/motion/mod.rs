@@ -37,6 +37,7 @@ pub use info::{BodyDims, ObjectInfo};
 use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 pub use script::{ACTIONS, Behaviour, Effector, actions_for, behaviour};
 use script::{Key, ObjectMotion};
 
@@ -152,7 +153,8 @@ pub fn simulate_at(
     }
     let ctx = Ctx::new(body, betas, model, action, rig, seed)?;
     let len = ctx.beh.script_len();
-    times.iter().map(|&t| ctx.instant(script_time(t, duration, len), t)).collect()
+    // Every instant is solved on its own (see the module docs): in parallel.
+    times.par_iter().map(|&t| ctx.instant(script_time(t, duration, len), t)).collect()
 }
 
 /// Everything fixed over a sequence.
