@@ -357,12 +357,14 @@ impl Ctx<'_> {
                     ident
                 };
                 let contacts = self.side_grips(&r, hug && o.depth <= 0.3);
+                // Grip heights for a 1.44 m shoulder height, scaled to the subject's.
                 let (pref, gap) = match (hug, play, start_lifted) {
                     (true, _, _) => (1.1, 0.012),
                     (_, true, _) => (1.0, 0.05),
                     (_, _, true) => (1.0, 0.12),
                     _ => (0.85, 0.04),
                 };
+                let pref = pref * -self.dims.shoulder[0].y / 1.44;
                 let hold = self.front_hold(&contacts, &r, pref, gap);
                 let (rest, bend) = if start_lifted {
                     (hold.clone(), Bend::default())
