@@ -11,7 +11,7 @@
 //! Run: `cargo bench -p behave-synth --bench synth` (set `RAYON_NUM_THREADS` to pin the
 //! thread count of the throughput runs).
 
-use behave_geom::timing::{cpu_secs, median_secs};
+use behave_geom::timing::{MachineTimes, cpu_secs, median_secs};
 use behave_synth::generate::{BodyChoice, Summary, SynthConfig};
 
 fn config(fps: f64, frames: usize) -> SynthConfig {
@@ -62,19 +62,22 @@ fn main() {
     for (what, cfg, iters) in runs {
         let frames = cfg.sequences * cfg.frames;
         let mut last = Summary::default();
-        let c0 = cpu_secs();
+        let (c0, m0) = (cpu_secs(), MachineTimes::now());
         let secs = median_secs(iters, || last = run(&cfg, "t"));
+        let steal = MachineTimes::now().steal_since(&m0);
         // Process CPU (all threads) per frame over the 1 + iters runs: on a shared machine the
         // wall rate drops with the load, this does not.
         let cpu = (cpu_secs() - c0) / ((iters + 1) * frames) as f64;
         println!(
             "  {what}: {:.2} frames/s ({:.2} s for {frames} frames incl. motion), {:.0} kB per frame; \
-             CPU {:.0} ms per frame (= {:.1} frames/s on 2 idle cores if CPU-bound)",
+             CPU {:.0} ms per frame (= {:.1} frames/s on 2 idle cores if CPU-bound); \
+             {:.0} % of the machine's CPU time stolen by the hypervisor",
             frames as f64 / secs,
             secs,
             last.bytes as f64 / frames as f64 / 1e3,
             cpu * 1e3,
-            2.0 / cpu
+            2.0 / cpu,
+            steal * 100.0
         );
         println!("    stage ms per frame (all threads, approximate): {}", breakdown(&last));
     }
