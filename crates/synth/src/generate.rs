@@ -2,23 +2,22 @@
 //! writes BEHAVE's layout with the data crate's writers (atomic, resumable, deterministic).
 
 use crate::error::{Result, SynthError};
-use crate::landmarks::{LandmarkPoints, Landmarks};
+use crate::frame::{SeqScene, body_mesh_at, frame, frame_files};
+use crate::landmarks::Landmarks;
 use crate::motion::{MotionFrame, actions_for, behaviour, simulate_at, subject_betas};
 use crate::objects::{self, ObjectModel, template_centre};
 use crate::render::{
-    Drawable, OBJECT, PERSON, PixelRays, ROOM_COLOURS, RoomView, ViewBuffers, body_face_colours,
-    object_face_colours, room,
+    Drawable, PixelRays, ROOM_COLOURS, RoomView, body_face_colours, object_face_colours, room,
 };
 use crate::rig::Rig;
-use crate::sensor::{SensorOptions, depth_to_sensor, mask_with_errors};
+use crate::sensor::{SensorOptions, depth_to_sensor};
 use crate::stages::{Stage, StageClock, StageTimes};
-use crate::writer::{Batch, Writer};
+use crate::writer::Writer;
 use behave_body::{Body, BodyParams, Gender};
-use behave_data::imageio::{self, MaskFormat};
-use behave_data::layout::{self, CapturePaths, FramePaths};
+use behave_data::imageio;
+use behave_data::layout::{self, CapturePaths};
 use behave_data::write as w;
-use behave_data::{contacts, info::SeqInfo, info::Split};
-use behave_geom::spatial::MeshIndex;
+use behave_data::{info::SeqInfo, info::Split};
 use behave_geom::{RayTable, TriMesh, rotation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -187,7 +186,7 @@ impl SynthConfig {
     }
 }
 
-fn data_err(e: impl std::fmt::Display) -> SynthError {
+pub(crate) fn data_err(e: impl std::fmt::Display) -> SynthError {
     SynthError::Other(e.to_string())
 }
 
@@ -223,35 +222,6 @@ pub fn frame_seed(seed: u64, seq: usize, frame: usize, cam: usize) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Person and occluded-object mask names of camera `k` in the chosen container, and the names
-/// in the other container (removed when a frame is rewritten, so a folder never holds both).
-fn mask_files(k: u32, jpeg: bool) -> ([String; 2], [String; 2]) {
-    let [pm_png, pm_jpg] = layout::person_mask_files(k);
-    let om = layout::object_mask_files(k);
-    let (om_png, om_jpg) = (om[0].clone(), om[2].clone());
-    if jpeg { ([pm_jpg, om_jpg], [pm_png, om_png]) } else { ([pm_png, om_png], [pm_jpg, om_jpg]) }
-}
-
-/// Per-frame files (names relative to the frame folder) whose existence marks a finished frame.
-fn frame_files(folder: &str, jpeg_masks: bool) -> Vec<String> {
-    let mut v: Vec<String> = (0..4u32)
-        .flat_map(|k| {
-            let [pm, om] = mask_files(k, jpeg_masks).0;
-            [
-                layout::color_file(k),
-                layout::depth_file(k),
-                pm,
-                om,
-                layout::object_full_mask_file(k),
-                layout::openpose_file(k),
-            ]
-        })
-        .collect();
-    v.push(format!("{}/{}/person_fit.ply", layout::PERSON_DIR, layout::PERSON_FIT_DIR));
-    v.push(format!("{folder}/{}/{folder}_fit.ply", layout::OBJECT_FIT_DIR));
-    v
-}
-
 /// Generates the capture under `out`. Deterministic: the same config gives identical bytes.
 pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     let plan = cfg.plan()?;
@@ -284,13 +254,23 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     let mut dates: Vec<&str> = plan.iter().map(|p| p.date.as_str()).collect();
     dates.sort();
     dates.dedup();
+    let mut stages: Vec<DateScene> = Vec::new();
     for (di, d) in dates.iter().enumerate() {
-        let rig = Rig::new(d, cfg.width, cfg.height, cfg.distortion)?;
-        for (i, c) in rig.cameras.iter().enumerate() {
+        let stage = DateScene::new(cfg, d, &rays)?;
+        for (i, c) in stage.rig.cameras.iter().enumerate() {
             w::write_camera_config(out, d, i as u32, &c.cam_to_world).map_err(data_err)?;
         }
-        write_background(cfg, out, di, d, &rig, &rays)?;
+        write_background(cfg, out, di, &stage)?;
+        stages.push(stage);
     }
+    // One body per gender in the plan, shared by its sequences.
+    let mut genders: Vec<Gender> = plan.iter().map(|p| subject_gender(p.subject)).collect();
+    genders.sort_by_key(|g| *g as u8);
+    genders.dedup();
+    let bodies: Vec<(Gender, Body)> = genders
+        .par_iter()
+        .map(|&g| load_body(cfg.body, g).map(|b| (g, b)))
+        .collect::<Result<_>>()?;
     let split = Split {
         train: plan.iter().filter(|p| p.date != "Date03").map(|p| p.name.clone()).collect(),
         test: plan.iter().filter(|p| p.date == "Date03").map(|p| p.name.clone()).collect(),
@@ -304,11 +284,13 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
         .par_iter()
         .enumerate()
         .map(|(si, p)| {
-            let model = models
-                .iter()
-                .find(|m| m.name == p.object)
-                .ok_or_else(|| SynthError::Other("object model missing".into()))?;
-            sequence(cfg, out, si, p, model, &rays, &clock, &writer, &bar)
+            let missing = || SynthError::Other(format!("{}: set-up missing", p.name));
+            let model = models.iter().find(|m| m.name == p.object).ok_or_else(missing)?;
+            let stage = stages.iter().find(|s| s.date == p.date).ok_or_else(missing)?;
+            let gender = subject_gender(p.subject);
+            let body = bodies.iter().find(|b| b.0 == gender).map(|b| &b.1).ok_or_else(missing)?;
+            let shared = Shared { body, model, stage, rays: &rays };
+            sequence(cfg, out, si, p, &shared, &clock, &writer, &bar)
         })
         .collect();
     for (p, s) in plan.iter().zip(done) {
@@ -328,21 +310,9 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
 /// `info.json`'s `empty` names. BEHAVE's own background content is not documented; this layout
 /// reuses the frame file names so the frame readers load it, and a mean over it (here one
 /// frame) serves BEHAVE's optional background removal (`|depth − bkg| < tol`).
-fn write_background(
-    cfg: &SynthConfig,
-    out: &Path,
-    di: usize,
-    date: &str,
-    rig: &Rig,
-    rays: &PixelRays,
-) -> Result<()> {
-    let dir = CapturePaths::new(out).background_dir(date);
-    let (room_mesh, room_parts) = room(&rig.stage);
-    let colours: Vec<[u8; 3]> =
-        room_parts.iter().map(|&p| ROOM_COLOURS[p.min(1) as usize]).collect();
-    let room = Drawable::new(&room_mesh, &colours);
-    rig.cameras.par_iter().enumerate().try_for_each(|(k, cam)| {
-        let view = RoomView::new(&room, cam, rays);
+fn write_background(cfg: &SynthConfig, out: &Path, di: usize, stage: &DateScene) -> Result<()> {
+    let dir = CapturePaths::new(out).background_dir(&stage.date);
+    stage.rooms.par_iter().enumerate().try_for_each(|(k, view)| {
         let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, usize::MAX - di, 0, k));
         let (wd, ht) = (cfg.width, cfg.height);
         let depth =
@@ -356,29 +326,55 @@ fn write_background(
     })
 }
 
+/// One capture date's rig and its empty room as each camera sees it (rendered once, shared by
+/// the date's sequences and its background folder).
+struct DateScene {
+    date: String,
+    rig: Rig,
+    rooms: Vec<RoomView>,
+}
+
+impl DateScene {
+    fn new(cfg: &SynthConfig, date: &str, rays: &PixelRays) -> Result<DateScene> {
+        let rig = Rig::new(date, cfg.width, cfg.height, cfg.distortion)?;
+        let (room_mesh, room_parts) = room(&rig.stage);
+        let colours: Vec<[u8; 3]> =
+            room_parts.iter().map(|&p| ROOM_COLOURS[p.min(1) as usize]).collect();
+        let room = Drawable::new(&room_mesh, &colours);
+        let rooms = rig.cameras.par_iter().map(|c| RoomView::new(&room, c, rays)).collect();
+        Ok(DateScene { date: date.to_string(), rig, rooms })
+    }
+}
+
+/// What a sequence uses of the run's shared set-up.
+struct Shared<'a> {
+    body: &'a Body,
+    model: &'a ObjectModel,
+    stage: &'a DateScene,
+    rays: &'a PixelRays,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn sequence(
     cfg: &SynthConfig,
     out: &Path,
     si: usize,
     p: &SeqPlan,
-    model: &ObjectModel,
-    rays: &PixelRays,
+    shared: &Shared,
     clock: &StageClock,
     writer: &Writer,
     bar: &indicatif::ProgressBar,
 ) -> Result<Summary> {
     let root = CapturePaths::new(out);
     let gender = subject_gender(p.subject);
-    let body = load_body(cfg.body, gender)?;
+    let (body, model, rig) = (shared.body, shared.model, &shared.stage.rig);
     let betas: Vec<f64> = subject_betas(p.subject).into_iter().take(body.num_betas).collect();
-    let rig = Rig::new(&p.date, cfg.width, cfg.height, cfg.distortion)?;
     // The motion is evaluated only at the written instants (the frame names' times).
     let times: Vec<f64> = (0..cfg.frames).map(|fi| fi as f64 / cfg.fps).collect();
     let duration = (cfg.frames - 1) as f64 / cfg.fps;
     let t = clock.start();
     let motion = simulate_at(
-        &body,
+        body,
         &betas,
         model,
         &p.action,
@@ -428,24 +424,18 @@ fn sequence(
     )
     .map_err(data_err)?;
     clock.stop(Stage::Write, t);
-    let (room_mesh, room_parts) = room(&rig.stage);
-    let room_colours: Vec<[u8; 3]> =
-        room_parts.iter().map(|&p| ROOM_COLOURS[p.min(1) as usize]).collect();
     let scene = SeqScene {
-        body: &body,
+        body,
         model,
         folder: &folder,
-        rig: &rig,
-        rays,
-        rooms: {
-            let room = Drawable::new(&room_mesh, &room_colours);
-            rig.cameras.iter().map(|c| RoomView::new(&room, c, rays)).collect()
-        },
+        rig,
+        rays: shared.rays,
+        rooms: &shared.stage.rooms,
         body_colours: body_face_colours(&body.faces, body.part_labels.as_deref()),
-        landmarks: Landmarks::new(&body, &betas),
+        landmarks: Landmarks::new(body, &betas),
         obj_colours: object_face_colours(model),
         body_indices: std::sync::Mutex::new(Vec::new()),
-        body_base: body_mesh_at(&body, &motion[0])?,
+        body_base: body_mesh_at(body, &motion[0])?,
     };
     let files = frame_files(&folder, cfg.sensor.jpeg_masks);
     let results: Vec<Result<bool>> = (0..cfg.frames)
@@ -476,209 +466,4 @@ fn sequence(
         }
     }
     Ok(s)
-}
-
-/// The posed body mesh of a motion frame.
-fn body_mesh_at(body: &Body, m: &MotionFrame) -> Result<TriMesh> {
-    Ok(body.mesh(&body.forward(&m.params).map_err(data_err)?))
-}
-
-/// What every frame of a sequence shares.
-struct SeqScene<'a> {
-    body: &'a Body,
-    model: &'a ObjectModel,
-    folder: &'a str,
-    rig: &'a Rig,
-    rays: &'a PixelRays,
-    /// The room as each camera sees it.
-    rooms: Vec<RoomView>,
-    body_colours: Vec<[u8; 3]>,
-    obj_colours: Vec<[u8; 3]>,
-    landmarks: Landmarks,
-    /// Closest-point indices of the posed body, refitted frame to frame (one per thread in
-    /// flight; building one costs more than the whole contact query).
-    body_indices: std::sync::Mutex<Vec<MeshIndex>>,
-    /// The body mesh the indices are built from (the sequence's first written frame).
-    body_base: TriMesh,
-}
-
-fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SynthError + '_ {
-    move |e| SynthError::io(path, e)
-}
-
-/// Total size of the files under `dir` (recursively), bytes.
-fn folder_bytes(dir: &Path) -> u64 {
-    let Ok(rd) = std::fs::read_dir(dir) else { return 0 };
-    rd.flatten()
-        .map(|e| match e.file_type() {
-            Ok(t) if t.is_dir() => folder_bytes(&e.path()),
-            _ => e.metadata().map(|m| m.len()).unwrap_or(0),
-        })
-        .sum()
-}
-
-/// Computes one frame and queues its files on `batch`; the person fit (the completion marker)
-/// is the batch's final job.
-#[allow(clippy::too_many_arguments)]
-fn frame(
-    cfg: &SynthConfig,
-    fp: &FramePaths,
-    si: usize,
-    fi: usize,
-    sc: &SeqScene,
-    m: &MotionFrame,
-    obj_pose: behave_data::write::ObjectPose,
-    smplh: BodyParams,
-    clock: &StageClock,
-    batch: Batch,
-) -> Result<()> {
-    let t = clock.start();
-    let body = sc.body;
-    let posed = body.forward(&m.params).map_err(data_err)?;
-    let body_mesh = body.mesh(&posed);
-    let obj_mesh = sc.model.simplified.mesh.transformed(&m.object);
-    let draw =
-        [Drawable::new(&body_mesh, &sc.body_colours), Drawable::new(&obj_mesh, &sc.obj_colours)];
-    let kp3 = behave_body::keypoints::keypoints(body, &posed);
-    let lm = sc.landmarks.points(&posed);
-    clock.stop(Stage::Pose, t);
-    // The four views and the contact annotation are independent: run them side by side.
-    let (views, contacts) = rayon::join(
-        || -> Result<()> {
-            sc.rig.cameras.par_iter().enumerate().try_for_each(|(k, cam)| {
-                view(
-                    cfg,
-                    fp,
-                    si,
-                    fi,
-                    k as u32,
-                    cam,
-                    (&sc.rooms[k], sc.rays),
-                    &draw,
-                    (&kp3, &lm),
-                    clock,
-                    &batch,
-                )
-            })
-        },
-        || -> Result<()> {
-            if !cfg.contacts {
-                return Ok(());
-            }
-            let t = clock.start();
-            let cb = contacts::ContactBody {
-                mesh: &body_mesh,
-                part_labels: body.part_labels.as_deref(),
-                canonical: Some(&body.v_template),
-            };
-            let opts = contacts::ContactOptions {
-                samples: 2000,
-                seed: frame_seed(cfg.seed, si, fi, 99),
-                ..Default::default()
-            };
-            let pooled = sc.body_indices.lock().ok().and_then(|mut p| p.pop());
-            // Every index is built from the same base mesh, so all have one tree structure and
-            // a refitted index answers (ties included) whichever thread used it before.
-            let index = match pooled {
-                Some(ix) => Ok(ix),
-                None => MeshIndex::new(&sc.body_base),
-            }
-            .and_then(|mut ix| ix.refit(&body_mesh.vertices).map(|()| ix))
-            .map_err(data_err)?;
-            let c = contacts::annotate_with_index(&obj_mesh, &cb, &index, &opts);
-            if let Ok(mut p) = sc.body_indices.lock() {
-                p.push(index);
-            }
-            let c = c.map_err(data_err)?;
-            let bytes = contacts::to_npz_bytes(&c).map_err(data_err)?;
-            let path = fp.object_contact_npz(sc.folder);
-            batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
-            clock.stop(Stage::Contacts, t);
-            Ok(())
-        },
-    );
-    views?;
-    contacts?;
-    let (fp1, folder) = (fp.clone(), sc.folder.to_string());
-    batch.add(move || {
-        w::write_object_fit(&fp1, &folder, &obj_pose, Some(&obj_mesh)).map(|()| 0).map_err(data_err)
-    });
-    // The person fit is written last: its mesh marks the frame as complete.
-    let fp2 = fp.clone();
-    batch.close(move || {
-        w::write_person_fit(&fp2, &smplh, Some(&body_mesh)).map_err(data_err)?;
-        Ok(folder_bytes(&fp2.dir))
-    });
-    Ok(())
-}
-
-/// Renders, degrades, encodes and writes the files of camera `k`.
-#[allow(clippy::too_many_arguments)]
-fn view(
-    cfg: &SynthConfig,
-    fp: &FramePaths,
-    si: usize,
-    fi: usize,
-    k: u32,
-    cam: &behave_geom::Camera,
-    (room, rays): (&RoomView, &PixelRays),
-    draw: &[Drawable; 2],
-    (kp3, lm): (&[Option<[f64; 3]>], &LandmarkPoints),
-    clock: &StageClock,
-    batch: &Batch,
-) -> Result<()> {
-    let (wd, ht) = (cfg.width, cfg.height);
-    let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, si, fi, k as usize));
-    let t = clock.start();
-    let mut v = ViewBuffers::take();
-    v.render(room, &draw[0], &draw[1], cam, rays);
-    clock.stop(Stage::Render, t);
-    let t = clock.start();
-    let depth = depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);
-    let pm = mask_with_errors(&v.scene.mask(PERSON), wd as usize, &cfg.sensor, &mut rng);
-    let om = mask_with_errors(&v.scene.mask(OBJECT), wd as usize, &cfg.sensor, &mut rng);
-    let full = v.object_only.mask(OBJECT);
-    clock.stop(Stage::Sensor, t);
-    let t = clock.start();
-    let kp = crate::keypoints::detect(kp3, lm, cam, &v.scene, &cfg.sensor, &mut rng);
-    clock.stop(Stage::Keypoints, t);
-    let t = clock.start();
-    let jpeg = cfg.sensor.jpeg_masks;
-    let ([pm_name, om_name], stale) = mask_files(k, jpeg);
-    let encode_mask = |m: &[bool]| -> Result<Vec<u8>> {
-        if jpeg {
-            let gray: Vec<u8> = m.iter().map(|&b| if b { 255 } else { 0 }).collect();
-            crate::jpeg::encode_gray(wd, ht, &gray, crate::jpeg::QUALITY).map_err(SynthError::Other)
-        } else {
-            imageio::encode_mask(wd, ht, m, MaskFormat::Png).map_err(data_err)
-        }
-    };
-    let files: [(String, Vec<u8>); 6] = [
-        (
-            layout::color_file(k),
-            crate::jpeg::encode_rgb(wd, ht, &v.rgb, crate::jpeg::QUALITY)
-                .map_err(SynthError::Other)?,
-        ),
-        (layout::depth_file(k), imageio::encode_depth_png(wd, ht, &depth).map_err(data_err)?),
-        (pm_name, encode_mask(&pm)?),
-        (om_name, encode_mask(&om)?),
-        (
-            layout::object_full_mask_file(k),
-            imageio::encode_mask(wd, ht, &full, MaskFormat::Png).map_err(data_err)?,
-        ),
-        (layout::openpose_file(k), kp.to_json().map_err(data_err)?.into_bytes()),
-    ];
-    v.give_back();
-    clock.stop(Stage::Encode, t);
-    for name in stale {
-        let path = fp.file(&name);
-        if path.exists() {
-            std::fs::remove_file(&path).map_err(io_err(&path))?;
-        }
-    }
-    for (name, bytes) in files {
-        let path = fp.file(&name);
-        batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
-    }
-    Ok(())
 }

@@ -23,6 +23,8 @@ pub mod objects;
 
 pub use error::{Result, SynthError};
 pub mod capsule;
+/// One frame: posing, the four views (render, sensor effects, keypoints, encoding), contacts, fits.
+mod frame;
 pub mod generate;
 pub mod jpeg;
 pub mod keypoints;

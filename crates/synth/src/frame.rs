@@ -1,0 +1,258 @@
+//! One frame of a simulated sequence: posing, the four views (render, sensor effects, 2-D
+//! keypoints, encoding), contacts and fits, queued on the background writer.
+
+use crate::error::{Result, SynthError};
+use crate::generate::{SynthConfig, data_err, frame_seed};
+use crate::landmarks::{LandmarkPoints, Landmarks};
+use crate::motion::MotionFrame;
+use crate::objects::ObjectModel;
+use crate::render::{Drawable, OBJECT, PERSON, PixelRays, RoomView, ViewBuffers};
+use crate::rig::Rig;
+use crate::sensor::{depth_to_sensor, mask_with_errors};
+use crate::stages::{Stage, StageClock};
+use crate::writer::Batch;
+use behave_body::{Body, BodyParams};
+use behave_data::contacts;
+use behave_data::imageio::{self, MaskFormat};
+use behave_data::layout::{self, FramePaths};
+use behave_data::write as w;
+use behave_geom::TriMesh;
+use behave_geom::spatial::MeshIndex;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// Person and occluded-object mask names of camera `k` in the chosen container, and the names
+/// in the other container (removed when a frame is rewritten, so a folder never holds both).
+pub(crate) fn mask_files(k: u32, jpeg: bool) -> ([String; 2], [String; 2]) {
+    let [pm_png, pm_jpg] = layout::person_mask_files(k);
+    let om = layout::object_mask_files(k);
+    let (om_png, om_jpg) = (om[0].clone(), om[2].clone());
+    if jpeg { ([pm_jpg, om_jpg], [pm_png, om_png]) } else { ([pm_png, om_png], [pm_jpg, om_jpg]) }
+}
+
+/// Per-frame files (names relative to the frame folder) whose existence marks a finished frame.
+pub(crate) fn frame_files(folder: &str, jpeg_masks: bool) -> Vec<String> {
+    let mut v: Vec<String> = (0..4u32)
+        .flat_map(|k| {
+            let [pm, om] = mask_files(k, jpeg_masks).0;
+            [
+                layout::color_file(k),
+                layout::depth_file(k),
+                pm,
+                om,
+                layout::object_full_mask_file(k),
+                layout::openpose_file(k),
+            ]
+        })
+        .collect();
+    v.push(format!("{}/{}/person_fit.ply", layout::PERSON_DIR, layout::PERSON_FIT_DIR));
+    v.push(format!("{folder}/{}/{folder}_fit.ply", layout::OBJECT_FIT_DIR));
+    v
+}
+
+/// The posed body mesh of a motion frame.
+pub(crate) fn body_mesh_at(body: &Body, m: &MotionFrame) -> Result<TriMesh> {
+    Ok(body.mesh(&body.forward(&m.params).map_err(data_err)?))
+}
+
+/// What every frame of a sequence shares.
+pub(crate) struct SeqScene<'a> {
+    pub(crate) body: &'a Body,
+    pub(crate) model: &'a ObjectModel,
+    pub(crate) folder: &'a str,
+    pub(crate) rig: &'a Rig,
+    pub(crate) rays: &'a PixelRays,
+    /// The room as each camera sees it.
+    pub(crate) rooms: &'a [RoomView],
+    pub(crate) body_colours: Vec<[u8; 3]>,
+    pub(crate) obj_colours: Vec<[u8; 3]>,
+    pub(crate) landmarks: Landmarks,
+    /// Closest-point indices of the posed body, refitted frame to frame (one per thread in
+    /// flight; building one costs more than the whole contact query).
+    pub(crate) body_indices: std::sync::Mutex<Vec<MeshIndex>>,
+    /// The body mesh the indices are built from (the sequence's first written frame).
+    pub(crate) body_base: TriMesh,
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SynthError + '_ {
+    move |e| SynthError::io(path, e)
+}
+
+/// Total size of the files under `dir` (recursively), bytes.
+pub(crate) fn folder_bytes(dir: &Path) -> u64 {
+    let Ok(rd) = std::fs::read_dir(dir) else { return 0 };
+    rd.flatten()
+        .map(|e| match e.file_type() {
+            Ok(t) if t.is_dir() => folder_bytes(&e.path()),
+            _ => e.metadata().map(|m| m.len()).unwrap_or(0),
+        })
+        .sum()
+}
+
+/// Computes one frame and queues its files on `batch`; the person fit (the completion marker)
+/// is the batch's final job.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn frame(
+    cfg: &SynthConfig,
+    fp: &FramePaths,
+    si: usize,
+    fi: usize,
+    sc: &SeqScene,
+    m: &MotionFrame,
+    obj_pose: behave_data::write::ObjectPose,
+    smplh: BodyParams,
+    clock: &StageClock,
+    batch: Batch,
+) -> Result<()> {
+    let t = clock.start();
+    let body = sc.body;
+    let posed = body.forward(&m.params).map_err(data_err)?;
+    let body_mesh = body.mesh(&posed);
+    let obj_mesh = sc.model.simplified.mesh.transformed(&m.object);
+    let draw =
+        [Drawable::new(&body_mesh, &sc.body_colours), Drawable::new(&obj_mesh, &sc.obj_colours)];
+    let kp3 = behave_body::keypoints::keypoints(body, &posed);
+    let lm = sc.landmarks.points(&posed);
+    clock.stop(Stage::Pose, t);
+    // The four views and the contact annotation are independent: run them side by side.
+    let (views, contacts) = rayon::join(
+        || -> Result<()> {
+            sc.rig.cameras.par_iter().enumerate().try_for_each(|(k, cam)| {
+                view(
+                    cfg,
+                    fp,
+                    si,
+                    fi,
+                    k as u32,
+                    cam,
+                    (&sc.rooms[k], sc.rays),
+                    &draw,
+                    (&kp3, &lm),
+                    clock,
+                    &batch,
+                )
+            })
+        },
+        || -> Result<()> {
+            if !cfg.contacts {
+                return Ok(());
+            }
+            let t = clock.start();
+            let cb = contacts::ContactBody {
+                mesh: &body_mesh,
+                part_labels: body.part_labels.as_deref(),
+                canonical: Some(&body.v_template),
+            };
+            let opts = contacts::ContactOptions {
+                samples: 2000,
+                seed: frame_seed(cfg.seed, si, fi, 99),
+                ..Default::default()
+            };
+            let pooled = sc.body_indices.lock().ok().and_then(|mut p| p.pop());
+            // Every index is built from the same base mesh, so all have one tree structure and
+            // a refitted index answers (ties included) whichever thread used it before.
+            let index = match pooled {
+                Some(ix) => Ok(ix),
+                None => MeshIndex::new(&sc.body_base),
+            }
+            .and_then(|mut ix| ix.refit(&body_mesh.vertices).map(|()| ix))
+            .map_err(data_err)?;
+            let c = contacts::annotate_with_index(&obj_mesh, &cb, &index, &opts);
+            if let Ok(mut p) = sc.body_indices.lock() {
+                p.push(index);
+            }
+            let c = c.map_err(data_err)?;
+            let bytes = contacts::to_npz_bytes(&c).map_err(data_err)?;
+            let path = fp.object_contact_npz(sc.folder);
+            batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
+            clock.stop(Stage::Contacts, t);
+            Ok(())
+        },
+    );
+    views?;
+    contacts?;
+    let (fp1, folder) = (fp.clone(), sc.folder.to_string());
+    batch.add(move || {
+        w::write_object_fit(&fp1, &folder, &obj_pose, Some(&obj_mesh)).map(|()| 0).map_err(data_err)
+    });
+    // The person fit is written last: its mesh marks the frame as complete.
+    let fp2 = fp.clone();
+    batch.close(move || {
+        w::write_person_fit(&fp2, &smplh, Some(&body_mesh)).map_err(data_err)?;
+        Ok(folder_bytes(&fp2.dir))
+    });
+    Ok(())
+}
+
+/// Renders, degrades, encodes and writes the files of camera `k`.
+#[allow(clippy::too_many_arguments)]
+fn view(
+    cfg: &SynthConfig,
+    fp: &FramePaths,
+    si: usize,
+    fi: usize,
+    k: u32,
+    cam: &behave_geom::Camera,
+    (room, rays): (&RoomView, &PixelRays),
+    draw: &[Drawable; 2],
+    (kp3, lm): (&[Option<[f64; 3]>], &LandmarkPoints),
+    clock: &StageClock,
+    batch: &Batch,
+) -> Result<()> {
+    let (wd, ht) = (cfg.width, cfg.height);
+    let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, si, fi, k as usize));
+    let t = clock.start();
+    let mut v = ViewBuffers::take();
+    v.render(room, &draw[0], &draw[1], cam, rays);
+    clock.stop(Stage::Render, t);
+    let t = clock.start();
+    let depth = depth_to_sensor(&v.scene.depth, &v.cos_view, wd as usize, &cfg.sensor, &mut rng);
+    let pm = mask_with_errors(&v.scene.mask(PERSON), wd as usize, &cfg.sensor, &mut rng);
+    let om = mask_with_errors(&v.scene.mask(OBJECT), wd as usize, &cfg.sensor, &mut rng);
+    let full = v.object_only.mask(OBJECT);
+    clock.stop(Stage::Sensor, t);
+    let t = clock.start();
+    let kp = crate::keypoints::detect(kp3, lm, cam, &v.scene, &cfg.sensor, &mut rng);
+    clock.stop(Stage::Keypoints, t);
+    let t = clock.start();
+    let jpeg = cfg.sensor.jpeg_masks;
+    let ([pm_name, om_name], stale) = mask_files(k, jpeg);
+    let encode_mask = |m: &[bool]| -> Result<Vec<u8>> {
+        if jpeg {
+            let gray: Vec<u8> = m.iter().map(|&b| if b { 255 } else { 0 }).collect();
+            crate::jpeg::encode_gray(wd, ht, &gray, crate::jpeg::QUALITY).map_err(SynthError::Other)
+        } else {
+            imageio::encode_mask(wd, ht, m, MaskFormat::Png).map_err(data_err)
+        }
+    };
+    let files: [(String, Vec<u8>); 6] = [
+        (
+            layout::color_file(k),
+            crate::jpeg::encode_rgb(wd, ht, &v.rgb, crate::jpeg::QUALITY)
+                .map_err(SynthError::Other)?,
+        ),
+        (layout::depth_file(k), imageio::encode_depth_png(wd, ht, &depth).map_err(data_err)?),
+        (pm_name, encode_mask(&pm)?),
+        (om_name, encode_mask(&om)?),
+        (
+            layout::object_full_mask_file(k),
+            imageio::encode_mask(wd, ht, &full, MaskFormat::Png).map_err(data_err)?,
+        ),
+        (layout::openpose_file(k), kp.to_json().map_err(data_err)?.into_bytes()),
+    ];
+    v.give_back();
+    clock.stop(Stage::Encode, t);
+    for name in stale {
+        let path = fp.file(&name);
+        if path.exists() {
+            std::fs::remove_file(&path).map_err(io_err(&path))?;
+        }
+    }
+    for (name, bytes) in files {
+        let path = fp.file(&name);
+        batch.add(move || w::write_bytes(&path, &bytes).map(|()| 0).map_err(data_err));
+    }
+    Ok(())
+}
