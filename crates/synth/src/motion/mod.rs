@@ -348,7 +348,7 @@ impl<'a> Ctx<'a> {
                         joint: eff,
                         axis: c.palm,
                         dir: n,
-                        weight: 0.01 * c.weight,
+                        weight: 0.02 * c.weight,
                     });
                 }
                 let [ru, rf] = self.dims.arm_r;

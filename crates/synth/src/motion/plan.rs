@@ -15,6 +15,11 @@ use nalgebra::{Matrix3, Vector3};
 const REACH: f64 = 0.94;
 /// Clearance the layout keeps between the body and the object, metres.
 const CLEAR: f64 = 0.0;
+/// Deepest body penetration into the object a planned lift may leave, metres (a carried object
+/// is pushed out to `PUSH_DEPTH`, so a lift against the body reaches that depth).
+const LIFT_DEPTH: f64 = super::PUSH_DEPTH + 0.001;
+/// Distances of the object's near face in front of the feet the layout tries, metres.
+const GAPS: [f64; 6] = [0.20, 0.26, 0.32, 0.40, 0.48, 0.56];
 
 impl Ctx<'_> {
     /// Body translation in `L` for `pose` with the feet (`anchor`) or the pelvis at `xz`, and the
@@ -270,64 +275,119 @@ impl Ctx<'_> {
 
     /// The object on the floor in front at the nearest of a few distances where the person can
     /// reach `contacts`, and the bend that does; `at(gap)` places the object for a distance.
-    /// With `hold`, the lift from there to `hold` must also stay clear of the body.
     fn floor_reach(
         &self,
         contacts: &[Contact],
         at: impl Fn(f64) -> Rigid,
         walking: bool,
-        hold: Option<&Rigid>,
     ) -> (Rigid, Bend) {
-        let mut first = None;
-        for gap in [0.20, 0.26, 0.32, 0.40, 0.48, 0.56] {
+        for gap in GAPS {
             let rest = at(gap);
             if let Some(b) = self.bend_search(contacts, &rest, walking) {
-                if hold.is_none_or(|h| self.lift_clear(contacts, &rest, h, b)) {
-                    return (rest, b);
-                }
-                first.get_or_insert((rest, b));
+                return (rest, b);
             }
         }
-        first.unwrap_or((at(0.32), Bend { squat: 0.6, stoop: 0.6 }))
+        (at(0.32), Bend { squat: 0.6, stoop: 0.6 })
     }
 
-    /// Whether lifting the object from `rest` to `hold` keeps it out of the body and in the
-    /// hands (checked at a few instants of the lift).
-    fn lift_clear(&self, contacts: &[Contact], rest: &Rigid, hold: &Rigid, bend: Bend) -> bool {
-        let plan = Plan {
+    /// Like [`Ctx::floor_reach`] for an object that is lifted to a hold: the first of `holds`
+    /// (in order of preference) and the nearest rest distance whose approach and lift keep the
+    /// object out of the body and in the hands ([`Ctx::lift_excess`] zero); where none does,
+    /// the one that comes nearest. Returns `(rest, hold, bend, whether it does)`.
+    fn lift_reach(
+        &self,
+        contacts: &[Contact],
+        at: impl Fn(f64) -> Rigid,
+        holds: &[Rigid],
+    ) -> (Rigid, Rigid, Bend, bool) {
+        // The bend at each rest distance does not depend on the hold: searched once, lazily.
+        let mut bends: Vec<Option<Option<Bend>>> = vec![None; GAPS.len()];
+        let mut best = None;
+        let mut bound = f64::MAX;
+        for hold in holds {
+            for (g, gap) in GAPS.iter().enumerate() {
+                let rest = at(*gap);
+                let b = *bends[g].get_or_insert_with(|| self.bend_search(contacts, &rest, false));
+                let Some(b) = b else { continue };
+                let e = self.lift_excess(contacts, &rest, hold, b, bound);
+                if e == 0.0 {
+                    return (rest, hold.clone(), b, true);
+                }
+                if e < bound {
+                    bound = e;
+                    best = Some((rest, hold.clone(), b));
+                }
+            }
+        }
+        let (rest, hold, b) =
+            best.unwrap_or((at(0.32), holds[0].clone(), Bend { squat: 0.6, stoop: 0.6 }));
+        (rest, hold, b, false)
+    }
+
+    /// How far reaching for the object at `rest` and lifting it to `hold` goes beyond keeping
+    /// it out of the body (3 mm on the approach, `LIFT_DEPTH` lifted) and in the hands (3 mm),
+    /// at the worst of a few instants of the approach and the lift, metres (0: it keeps both);
+    /// stops once beyond `bound`.
+    fn lift_excess(
+        &self,
+        contacts: &[Contact],
+        rest: &Rigid,
+        hold: &Rigid,
+        bend: Bend,
+        bound: f64,
+    ) -> f64 {
+        let mut plan = Plan {
             rest: rest.clone(),
             hold: hold.clone(),
             contacts: contacts.to_vec(),
             bend,
             ..Plan::default()
         };
-
+        // The hands keep their grip as the sequence will (see `make_plan`).
+        self.set_palms(&mut plan);
         let [a, b, ..] = script::LIFT;
-        [0.33, 0.48, 0.62, 0.76, 0.95].iter().all(|&f| {
-            let key = script::key(self.beh, &plan, &self.info, a + (b - a) * f, 0.0);
-            let Ok((key, sol)) = self.solve_with(key) else { return false };
-            let fk = self.skel.fk(&sol.pose, &sol.trans);
-            let held = self
-                .targets(&key.contacts, &sol.object)
-                .iter()
-                .all(|(e, p)| (fk.pos[self.contact_joint(*e).0] - p).norm() < 0.003);
-            held && self.collider.deepest(&sol.object, &sol.verts, -0.003).is_none()
-        })
+        // The approach (the legs and arms bending toward the object), then the lift.
+        let approach = [0.17, 0.145, 0.12].map(|s| (s, 0.003, false));
+        let lift =
+            [0.33, 0.48, 0.55, 0.6, 0.66, 0.76, 0.95].map(|f| (a + (b - a) * f, LIFT_DEPTH, true));
+        let mut worst = 0.0f64;
+        for (s, depth, held) in approach.into_iter().chain(lift) {
+            let key = script::key(self.beh, &plan, &self.info, s, 0.0);
+            let Ok((key, sol)) = self.solve_with(key) else { return f64::MAX };
+            if let Some(d) = self.collider.deepest(&sol.object, &sol.verts, -depth) {
+                worst = worst.max(-d.depth - depth);
+            }
+            if held {
+                let fk = self.skel.fk(&sol.pose, &sol.trans);
+                for (e, p) in self.targets(&key.contacts, &sol.object) {
+                    worst = worst.max((fk.pos[self.contact_joint(e).0] - p).norm() - 0.003);
+                }
+            }
+            if worst > bound {
+                break;
+            }
+        }
+        worst
     }
 
     /// The layout of this sequence's behaviour, with each hand's palm axis taken from the
     /// posture that first reaches the object (at rest, or held for objects held throughout).
     pub(crate) fn make_plan(&self) -> Plan {
         let mut plan = self.layout();
+        self.set_palms(&mut plan);
+        plan
+    }
 
-        // The first scripted instant with every contact held (t only drives periodic motions).
+    /// Sets each contact's palm axis from the posture at the first scripted instant with every
+    /// contact held (`t` only drives periodic motions), if any.
+    fn set_palms(&self, plan: &mut Plan) {
         let Some(s) = (0..=100).map(|k| k as f64 / 100.0).find(|&s| {
-            let key = script::key(self.beh, &plan, &self.info, s, 0.0);
+            let key = script::key(self.beh, plan, &self.info, s, 0.0);
             !key.contacts.is_empty() && key.contacts.iter().all(|c| c.weight > 0.999)
         }) else {
-            return plan;
+            return;
         };
-        let key = script::key(self.beh, &plan, &self.info, s, 0.0);
+        let key = script::key(self.beh, plan, &self.info, s, 0.0);
         if let Ok((_, sol)) = self.solve_with(key) {
             let fk = self.skel.fk(&sol.pose, &sol.trans);
             for c in plan.contacts.iter_mut() {
@@ -335,7 +395,6 @@ impl Ctx<'_> {
                 c.palm = fk.rot[k].transpose() * (sol.object.r * c.normal);
             }
         }
-        plan
     }
 
     /// Where the object rests and is held, the contacts, and the bend (see [`Ctx::make_plan`]).
@@ -356,7 +415,6 @@ impl Ctx<'_> {
                 } else {
                     ident
                 };
-                let contacts = self.side_grips(&r, hug && o.depth <= 0.3);
                 // Grip heights for a 1.44 m shoulder height, scaled to the subject's.
                 let (pref, gap) = match (hug, play, start_lifted) {
                     (true, _, _) => (1.1, 0.012),
@@ -365,13 +423,31 @@ impl Ctx<'_> {
                     _ => (0.85, 0.04),
                 };
                 let pref = pref * -self.dims.shoulder[0].y / 1.44;
-                let hold = self.front_hold(&contacts, &r, pref, gap);
-                let (rest, bend) = if start_lifted {
-                    (hold.clone(), Bend::default())
-                } else {
-                    self.floor_reach(&contacts, |g| self.ahead(&r, g), false, Some(&hold))
-                };
-                Plan { rest, hold, contacts, bend, ..Plan::default() }
+                // Thin objects are hugged by their middle, or (where the person cannot lift it
+                // so) near their near side like any other.
+                let middle: &[bool] = if hug && o.depth <= 0.3 { &[true, false] } else { &[false] };
+                let mut first = None;
+                for &m in middle {
+                    let contacts = self.side_grips(&r, m);
+                    let hold = self.front_hold(&contacts, &r, pref, gap);
+                    if start_lifted {
+                        return Plan { rest: hold.clone(), hold, contacts, ..Plan::default() };
+                    }
+                    // Held farther out where the body would meet the object on the way up.
+                    let holds = [
+                        hold,
+                        self.front_hold(&contacts, &r, pref, gap + 0.05),
+                        self.front_hold(&contacts, &r, pref, gap + 0.10),
+                    ];
+                    let (rest, hold, bend, ok) =
+                        self.lift_reach(&contacts, |g| self.ahead(&r, g), &holds);
+                    let plan = Plan { rest, hold, contacts, bend, ..Plan::default() };
+                    if ok {
+                        return plan;
+                    }
+                    first.get_or_insert(plan);
+                }
+                first.unwrap()
             }
             Behaviour::OneHand => self.one_hand_plan(),
             Behaviour::Slide { foot: true, .. } => {
@@ -400,7 +476,7 @@ impl Ctx<'_> {
                     r: ident,
                     t: Vector3::new(-0.22 - o.handle.x, 0.0, -gap - o.handle.z),
                 };
-                let (rest, bend) = self.floor_reach(&[c], at, true, None);
+                let (rest, bend) = self.floor_reach(&[c], at, true);
                 Plan { rest: rest.clone(), hold: rest, contacts: vec![c], bend, ..Plan::default() }
             }
             Behaviour::Slide { .. } => {
@@ -410,7 +486,7 @@ impl Ctx<'_> {
                     self.probed(Effector::LeftHand, Vector3::new(o.centre.x + dx, hy, o.hi.z), ez),
                     self.probed(Effector::RightHand, Vector3::new(o.centre.x - dx, hy, o.hi.z), ez),
                 ];
-                let (rest, bend) = self.floor_reach(&contacts, ahead, true, None);
+                let (rest, bend) = self.floor_reach(&contacts, ahead, true);
                 Plan { rest: rest.clone(), hold: rest, contacts, bend, ..Plan::default() }
             }
             Behaviour::Lean => {
@@ -420,7 +496,7 @@ impl Ctx<'_> {
                     self.probed(Effector::LeftHand, Vector3::new(o.centre.x + 0.17, y, z), up),
                     self.probed(Effector::RightHand, Vector3::new(o.centre.x - 0.17, y, z), up),
                 ];
-                let (rest, bend) = self.floor_reach(&contacts, ahead, false, None);
+                let (rest, bend) = self.floor_reach(&contacts, ahead, false);
                 Plan { rest: rest.clone(), hold: rest, contacts, bend, ..Plan::default() }
             }
             Behaviour::Sit { cycles } => {
@@ -497,23 +573,44 @@ impl Ctx<'_> {
         let at = |gap: f64| Rigid { r, t: Vector3::new(x, 0.0, -gap - hp.z) };
         let n = r * o.handle_n;
         let sh = self.dims.shoulder[1];
-        let mut dy = 0.02f64;
-        let mut hold = Rigid::identity();
-        for _ in 0..3 {
-            let side = self.dims.right_side(dy, dy + o.height);
-            let tx = side - 0.03 - max_x;
-            let target_x = tx + hp.x + n.x * (self.dims.palm_r + PALM_GAP);
-            let dz = 0.02;
-            let lat = target_x - sh.x;
-            let v = ((REACH * 0.97 * self.dims.arm).powi(2) - lat * lat - dz * dz).max(0.0).sqrt();
-            let target_h = -(sh.y) - v;
-            dy = (target_h - (-hp.y) - (-n.y) * (self.dims.palm_r + PALM_GAP)).max(0.02);
-            hold = Rigid {
-                r,
-                t: Vector3::new(tx, -dy, sh.z - dz - hp.z - n.z * (self.dims.palm_r + PALM_GAP)),
-            };
-        }
-        let (rest, bend) = self.floor_reach(&[c], at, false, Some(&hold));
+        // Hanging at the right side, `clear` outside the body's side, the shoulder–hand distance
+        // `frac` of the planned reach.
+        let hold_at = |clear: f64, frac: f64| {
+            let mut dy = 0.02f64;
+            let mut hold = Rigid::identity();
+            for _ in 0..3 {
+                let side = self.dims.right_side(dy, dy + o.height);
+                let tx = side - clear - max_x;
+                let target_x = tx + hp.x + n.x * (self.dims.palm_r + PALM_GAP);
+                let dz = 0.02;
+                let lat = target_x - sh.x;
+                let v =
+                    ((REACH * frac * self.dims.arm).powi(2) - lat * lat - dz * dz).max(0.0).sqrt();
+                let target_h = -(sh.y) - v;
+                dy = (target_h - (-hp.y) - (-n.y) * (self.dims.palm_r + PALM_GAP)).max(0.02);
+                hold = Rigid {
+                    r,
+                    t: Vector3::new(
+                        tx,
+                        -dy,
+                        sh.z - dz - hp.z - n.z * (self.dims.palm_r + PALM_GAP),
+                    ),
+                };
+            }
+            hold
+        };
+        // Farther out, or higher (the elbow bent), where the arm or the body would meet the
+        // object.
+        let holds = [
+            hold_at(0.03, 0.97),
+            hold_at(0.06, 0.97),
+            hold_at(0.03, 0.88),
+            hold_at(0.06, 0.88),
+            hold_at(0.06, 0.8),
+            hold_at(0.09, 0.88),
+            hold_at(0.09, 0.8),
+        ];
+        let (rest, hold, bend, _) = self.lift_reach(&[c], at, &holds);
         Plan { rest, hold, contacts: vec![c], bend, ..Plan::default() }
     }
 }

@@ -326,9 +326,11 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
     let gait_phase = 2.0 * std::f64::consts::PI * t / 1.1;
     match beh {
         Behaviour::TwoHands { .. } | Behaviour::OneHand => {
-            let (walk, play, start_lifted) = match beh {
-                Behaviour::TwoHands { walk, play, start_lifted, .. } => (walk, play, start_lifted),
-                _ => (0.0, false, false),
+            let (walk, play, start_lifted, hug) = match beh {
+                Behaviour::TwoHands { walk, play, start_lifted, hug } => {
+                    (walk, play, start_lifted, hug)
+                }
+                _ => (0.0, false, false, false),
             };
             let (w, l, bw) = if start_lifted {
                 (1.0, 1.0, 0.0)
@@ -343,14 +345,15 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
             // solver bends down to `reach_bend` as needed to keep it within the arms' reach).
             let (v, h) = (ramp(l, 0.0, 0.8), ramp(l, 0.3, 1.0));
             let (a, b) = (&plan.rest.t, &plan.hold.t);
-            let away = 0.06 * (std::f64::consts::PI * l).sin();
+            // (Farther for a hug: the object ends against the chest, which bends toward it.)
+            let away = if hug { 0.10 } else { 0.06 } * (std::f64::consts::PI * l).sin();
             let mut c = Vector3::new(
                 a.x + (b.x - a.x) * h,
                 a.y + (b.y - a.y) * v,
                 a.z + (b.z - a.z) * h - away - walked,
             );
             if play {
-                c += Vector3::new(0.10 * (2.0 * t).sin(), 0.06 * (1.0 - (2.0 * t).cos()), 0.0);
+                c += Vector3::new(0.09 * (2.0 * t).sin(), 0.05 * (1.0 - (2.0 * t).cos()), 0.0);
             }
             k.object = ObjectMotion::Free { r: plan.hold.r, t: c };
             k.pelvis_xz = [0.0, -walked];

@@ -383,3 +383,75 @@ fn motion_cost_per_written_frame() {
         secs * 1e3 / 151.0
     );
 }
+
+/// The person of subject `sub` (its gender as `behave synth` assigns it) with `seed`.
+fn person(sub: u32, seed: u64) -> Who {
+    (crate::generate::subject_gender(sub), sub, seed)
+}
+
+/// Every pair with two more people than the survey's, rotating over the subjects: one of the
+/// other male subjects (1, 3, 4, 5) and one of the female ones (6, 7, 8), each with its own
+/// seed, so every subject of both genders meets many pairs and every pair both genders.
+#[test]
+fn every_pair_is_plausible_for_other_subjects() {
+    let runs: Vec<((&str, &str), Who)> = all_pairs()
+        .into_iter()
+        .enumerate()
+        .flat_map(|(i, p)| {
+            let male = [1, 3, 4, 5][i % 4];
+            let female = 6 + (i % 3) as u32;
+            [(p, person(male, 20 + i as u64)), (p, person(female, 90 + i as u64))]
+        })
+        .collect();
+    // Two threads, as the survey.
+    let half = runs.len().div_ceil(2);
+    let failed: Vec<String> = std::thread::scope(|sc| {
+        let jobs: Vec<_> = runs
+            .chunks(half)
+            .map(|c| {
+                sc.spawn(move || {
+                    c.iter()
+                        .flat_map(|((o, a), who)| {
+                            let (_, sub, seed) = *who;
+                            measure(o, a, full_length(o, a), *who)
+                                .failures()
+                                .into_iter()
+                                .map(move |f| format!("sub {sub} seed {seed}: {f}"))
+                        })
+                        .collect::<Vec<String>>()
+                })
+            })
+            .collect();
+        jobs.into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
+}
+
+/// Every pair × all 8 subjects × 2 seeds (about 16× the survey's time): prints each failing
+/// pair-run and the count that pass.
+#[test]
+#[ignore = "the full sweep (minutes); run with --ignored --nocapture"]
+fn sweep_all_subjects_and_seeds() {
+    let pairs = all_pairs();
+    let mut ok = 0;
+    let mut n = 0;
+    let mut failed = Vec::new();
+    for sub in 1..=8u32 {
+        for seed in [3u64, 101] {
+            for r in survey(&pairs, person(sub, seed + sub as u64)) {
+                n += 1;
+                let f = r.failures();
+                if f.is_empty() {
+                    ok += 1;
+                } else {
+                    println!("SWEEP sub {sub} seed {}: {}", seed + sub as u64, r.line());
+                    failed.extend(f.into_iter().map(|l| format!("sub {sub} seed {seed}: {l}")));
+                }
+            }
+        }
+    }
+    println!("SWEEP {ok} of {n} pair-runs pass");
+    assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
+}
