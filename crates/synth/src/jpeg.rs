@@ -402,18 +402,21 @@ pub fn encode_rgb(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Ve
     let (mut cb, mut cr) = (vec![0f32; cw * chh], vec![0f32; cw * chh]);
     for v in 0..chh {
         let (r0, r1) = (2 * v, (2 * v + 1).min(h - 1));
-        for u in 0..cw {
+        let (top, bottom) =
+            (&rgb[3 * r0 * w..3 * (r0 + 1) * w], &rgb[3 * r1 * w..3 * (r1 + 1) * w]);
+        let (cb_row, cr_row) = (&mut cb[v * cw..(v + 1) * cw], &mut cr[v * cw..(v + 1) * cw]);
+        for (u, (cb, cr)) in cb_row.iter_mut().zip(cr_row.iter_mut()).enumerate() {
             let (c0, c1) = (2 * u, (2 * u + 1).min(w - 1));
-            let mut m = [0f32; 3];
-            for (r, c) in [(r0, c0), (r0, c1), (r1, c0), (r1, c1)] {
-                let p = &rgb[3 * (r * w + c)..3 * (r * w + c) + 3];
-                for k in 0..3 {
-                    m[k] += f32::from(p[k]);
-                }
-            }
+            let px = |row: &[u8], c: usize| -> [f32; 3] {
+                let p = &row[3 * c..3 * c + 3];
+                [f32::from(p[0]), f32::from(p[1]), f32::from(p[2])]
+            };
+            // Summed in the order (r0, c0), (r0, c1), (r1, c0), (r1, c1).
+            let q = [px(top, c0), px(top, c1), px(bottom, c0), px(bottom, c1)];
+            let m: [f32; 3] = std::array::from_fn(|k| 0.0 + q[0][k] + q[1][k] + q[2][k] + q[3][k]);
             let [r, g, b] = m.map(|x| 0.25 * x);
-            cb[v * cw + u] = -0.168_736 * r - 0.331_264 * g + 0.5 * b + 128.0;
-            cr[v * cw + u] = 0.5 * r - 0.418_688 * g - 0.081_312 * b + 128.0;
+            *cb = -0.168_736 * r - 0.331_264 * g + 0.5 * b + 128.0;
+            *cr = 0.5 * r - 0.418_688 * g - 0.081_312 * b + 128.0;
         }
     }
     let (ql, qc) = (Quant::new(&LUMA_Q, quality), Quant::new(&CHROMA_Q, quality));
