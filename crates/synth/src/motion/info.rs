@@ -63,7 +63,6 @@ impl ObjectInfo {
             "toolbox" => (Vector3::new(0.0, -0.26 - 0.013, 0.0), up),
             "backpack" => (Vector3::new(0.0, -0.498, 0.0), up),
             "trashbin" => (Vector3::new(hi.x, -height * 0.97, 0.0), Vector3::x()),
-            "monitor" => (Vector3::new(0.0, -0.2, 0.055), Vector3::z()),
             "chairblack" => (Vector3::new(0.0, -0.94, 0.215), up),
             "chairwood" => (Vector3::new(-0.18, -0.88, 0.17), up),
             _ => (Vector3::new(centre.x, -height, centre.z), up),

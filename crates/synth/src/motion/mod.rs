@@ -21,6 +21,7 @@
 mod collide;
 mod info;
 mod plan;
+mod reach;
 pub mod script;
 mod skin;
 
@@ -403,6 +404,7 @@ impl<'a> Ctx<'a> {
             object = self.object_pose(&key, &pose, &trans);
         }
         let free = self.skel.fk(&pose, &trans).pos;
+        let start = pose.clone();
         let off = self.reach(&key, &object, &mut pose, &trans, &free);
         if key.carried {
             // The object follows the hands (blended in as it leaves its support).
@@ -423,6 +425,9 @@ impl<'a> Ctx<'a> {
                     break;
                 };
                 object.t += dir * ((-d.depth - PUSH_DEPTH) / d.out.dot(&dir).max(0.5));
+                // Solved again from the scripted posture, as the first reach (so the pose stays
+                // a continuous function of the object's position as the push sets in).
+                pose.copy_from_slice(&start);
                 self.reach(&key, &object, &mut pose, &trans, &free);
                 verts = self.vertices(&pose, &trans)?;
             }
