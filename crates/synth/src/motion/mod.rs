@@ -420,14 +420,17 @@ impl<'a> Ctx<'a> {
             let mut dir = object.apply(&(0.5 * (self.info.lo + self.info.hi))) - pelvis;
             dir.y = 0.0;
             let dir = if dir.norm() > 1e-6 { dir.normalize() } else { -Vector3::z() };
-            for _ in 0..4 {
+            for k in 0..4 {
                 let Some(d) = self.collider.deepest(&object, &verts, -PUSH_DEPTH) else {
                     break;
                 };
                 object.t += dir * ((-d.depth - PUSH_DEPTH) / d.out.dot(&dir).max(0.5));
-                // Solved again from the scripted posture, as the first reach (so the pose stays
-                // a continuous function of the object's position as the push sets in).
-                pose.copy_from_slice(&start);
+                if k == 0 {
+                    // Solved again from the scripted posture, as the first reach (so the pose
+                    // stays a continuous function of the object's position as the push sets
+                    // in), then from the last solution.
+                    pose.copy_from_slice(&start);
+                }
                 self.reach(&key, &object, &mut pose, &trans, &free);
                 verts = self.vertices(&pose, &trans)?;
             }
