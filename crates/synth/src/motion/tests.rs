@@ -438,10 +438,18 @@ fn sweep_all_subjects_and_seeds() {
     let mut ok = 0;
     let mut n = 0;
     let mut failed = Vec::new();
+    // The worst value of each check over every run: penetration (most negative), joint and
+    // object step, holding hand off, slip.
+    let mut worst = (f32::MAX, 0.0f64, 0.0f64, 0.0f32, 0.0f64);
     for sub in 1..=8u32 {
         for seed in [3u64, 101] {
             for r in survey(&pairs, person(sub, seed + sub as u64)) {
                 n += 1;
+                worst.0 = worst.0.min(r.penetration.0);
+                worst.1 = worst.1.max(r.joint_jump.0);
+                worst.2 = worst.2.max(r.object_jump.0);
+                worst.3 = worst.3.max(r.hand_off.0);
+                worst.4 = worst.4.max(r.slip.0);
                 let f = r.failures();
                 if f.is_empty() {
                     ok += 1;
@@ -453,5 +461,7 @@ fn sweep_all_subjects_and_seeds() {
         }
     }
     println!("SWEEP {ok} of {n} pair-runs pass");
+    let (pen, jump, obj, hand, slip) = worst;
+    println!("SWEEP worst: pen {pen:.4} jump {jump:.3} obj {obj:.3} hand {hand:.3} slip {slip:.3}");
     assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
 }
