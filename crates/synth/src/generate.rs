@@ -378,7 +378,7 @@ fn sequence(
         &betas,
         model,
         &p.action,
-        &rig,
+        rig,
         duration,
         &times,
         frame_seed(cfg.seed, si, usize::MAX, 0),

@@ -326,7 +326,12 @@ impl<'a> Ctx<'a> {
                 let mu = [0.05, 0.1, 0.1, 0.2, 0.02, 0.05];
                 // The sole keeps its angle to the surface while pushing.
                 let axes: Vec<AxisGoal> = (c.palm != Vector3::zeros())
-                    .then(|| AxisGoal { joint: eff, axis: c.palm, dir: n, weight: 0.1 * c.weight })
+                    .then_some(AxisGoal {
+                        joint: eff,
+                        axis: c.palm,
+                        dir: n,
+                        weight: 0.1 * c.weight,
+                    })
                     .into_iter()
                     .collect();
                 solve_ik_goals(&self.skel, pose, trans, &[goal], &d, &mu, 40, None, &axes);

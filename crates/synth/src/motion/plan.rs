@@ -252,7 +252,7 @@ impl Ctx<'_> {
                     let contacts = self.side_grips(&r, m);
                     let hold = self.front_hold(&contacts, &r, pref, gap);
                     if start_lifted {
-                        return Plan { rest: hold.clone(), hold, contacts, ..Plan::default() };
+                        return Plan { rest: hold, hold, contacts, ..Plan::default() };
                     }
                     // Held farther out where the body would meet the object on the way up.
                     let holds = [
@@ -283,7 +283,7 @@ impl Ctx<'_> {
                 // At the end of the push the pelvis has leant 0.4 of the way forward.
                 let end = Rigid { r: rest.r, t: rest.t - ez * (0.6 * dist) };
                 let foot = [self.foot_reach(&c, &rest), self.foot_reach(&c, &end)];
-                Plan { rest: rest.clone(), hold: rest, contacts: vec![c], foot, ..Plan::default() }
+                Plan { rest, hold: rest, contacts: vec![c], foot, ..Plan::default() }
             }
             Behaviour::Slide { one_hand: true, .. } => {
                 let c = Contact {
@@ -298,7 +298,7 @@ impl Ctx<'_> {
                     t: Vector3::new(-0.22 - o.handle.x, 0.0, -gap - o.handle.z),
                 };
                 let (rest, bend) = self.floor_reach(&[c], at, true);
-                Plan { rest: rest.clone(), hold: rest, contacts: vec![c], bend, ..Plan::default() }
+                Plan { rest, hold: rest, contacts: vec![c], bend, ..Plan::default() }
             }
             Behaviour::Slide { .. } => {
                 let hy = -(o.height - 0.05).min(1.0);
@@ -308,7 +308,7 @@ impl Ctx<'_> {
                     self.probed(Effector::RightHand, Vector3::new(o.centre.x - dx, hy, o.hi.z), ez),
                 ];
                 let (rest, bend) = self.floor_reach(&contacts, ahead, true);
-                Plan { rest: rest.clone(), hold: rest, contacts, bend, ..Plan::default() }
+                Plan { rest, hold: rest, contacts, bend, ..Plan::default() }
             }
             Behaviour::Lean => {
                 let y = -o.height;
@@ -318,7 +318,7 @@ impl Ctx<'_> {
                     self.probed(Effector::RightHand, Vector3::new(o.centre.x - 0.17, y, z), up),
                 ];
                 let (rest, bend) = self.floor_reach(&contacts, ahead, false);
-                Plan { rest: rest.clone(), hold: rest, contacts, bend, ..Plan::default() }
+                Plan { rest, hold: rest, contacts, bend, ..Plan::default() }
             }
             Behaviour::Sit { cycles } => {
                 // Seated with the knees 10 cm beyond the seat's front edge, the buttocks on it,
@@ -353,7 +353,7 @@ impl Ctx<'_> {
                     r: script::yaw(0.4),
                     t: Vector3::new(0.55 - o.centre.x, 0.0, -0.35 - o.centre.z),
                 };
-                Plan { rest: rest.clone(), hold: rest, ..Plan::default() }
+                Plan { rest, hold: rest, ..Plan::default() }
             }
         }
     }

@@ -142,16 +142,15 @@ impl Ctx<'_> {
                 let Some(b) = b else { continue };
                 let e = self.lift_excess(contacts, &rest, hold, b, bound);
                 if e == 0.0 {
-                    return (rest, hold.clone(), b, true);
+                    return (rest, *hold, b, true);
                 }
                 if e < bound {
                     bound = e;
-                    best = Some((rest, hold.clone(), b));
+                    best = Some((rest, *hold, b));
                 }
             }
         }
-        let (rest, hold, b) =
-            best.unwrap_or((at(0.32), holds[0].clone(), Bend { squat: 0.6, stoop: 0.6 }));
+        let (rest, hold, b) = best.unwrap_or((at(0.32), holds[0], Bend { squat: 0.6, stoop: 0.6 }));
         (rest, hold, b, false)
     }
 
@@ -167,13 +166,8 @@ impl Ctx<'_> {
         bend: Bend,
         bound: f64,
     ) -> f64 {
-        let mut plan = Plan {
-            rest: rest.clone(),
-            hold: hold.clone(),
-            contacts: contacts.to_vec(),
-            bend,
-            ..Plan::default()
-        };
+        let mut plan =
+            Plan { rest: *rest, hold: *hold, contacts: contacts.to_vec(), bend, ..Plan::default() };
         // The hands keep their grip as the sequence will (see `make_plan`).
         self.set_palms(&mut plan);
         let [a, b, ..] = script::LIFT;
