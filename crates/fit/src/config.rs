@@ -136,11 +136,15 @@ pub struct InitConfig {
     /// Re-initialise a frame from scratch when its final cost exceeds this multiple of the
     /// previous frame's final cost (and keep the better of the two fits).
     pub reinit_cost_ratio: f64,
+    /// Also re-initialise when the warm fit's mean cost per residual (body or object) exceeds
+    /// this absolute value: a warm start that follows a poor previous frame passes the ratio
+    /// test while still being poor (good fits of simulated frames score 0.2–0.8).
+    pub reinit_quality: f64,
 }
 
 impl Default for InitConfig {
     fn default() -> Self {
-        InitConfig { min_keypoint_conf: 0.3, reinit_cost_ratio: 3.0 }
+        InitConfig { min_keypoint_conf: 0.3, reinit_cost_ratio: 3.0, reinit_quality: 1.5 }
     }
 }
 

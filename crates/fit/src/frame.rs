@@ -438,13 +438,14 @@ impl<'a> Fitter<'a> {
 
     /// Fits one frame. With `warm` (the previous frame's fit) it warm-starts; when the warm
     /// fit's mean cost per residual exceeds `init.reinit_cost_ratio` times the previous frame's
-    /// (body or object), the frame is also fitted from a cold start and the better fit is kept
-    /// (flag `reinitialised`).
+    /// or the absolute `init.reinit_quality` (body or object), the frame is also fitted from a
+    /// cold start and the better fit is kept (flag `reinitialised`).
     pub fn fit(&self, input: &FrameInput, warm: Option<&FrameFit>) -> Result<FrameFit> {
         let Some(w) = warm else { return self.fit_once(input, None) };
         let fit = self.fit_once(input, Some(w))?;
         let ratio = self.cfg.init.reinit_cost_ratio;
-        let degraded = |q: Option<f64>, p: Option<f64>| matches!((q, p), (Some(q), Some(p)) if q > ratio * p.max(1e-12));
+        let poor = self.cfg.init.reinit_quality;
+        let degraded = |q: Option<f64>, p: Option<f64>| needs_reinit(q, p, ratio, poor);
         if degraded(fit.body_quality, w.body_quality)
             || degraded(fit.object_quality, w.object_quality)
         {
@@ -457,5 +458,33 @@ impl<'a> Fitter<'a> {
             }
         }
         Ok(fit)
+    }
+}
+
+/// Whether a warm fit of quality `q` (mean cost per residual), after a previous frame of quality
+/// `p`, should also be tried from a cold start: `q` above `ratio · p` or above `poor`. No
+/// quality (nothing fitted) never triggers it.
+pub(crate) fn needs_reinit(q: Option<f64>, p: Option<f64>, ratio: f64, poor: f64) -> bool {
+    match (q, p) {
+        (Some(q), Some(p)) => q > ratio * p.max(1e-12) || q > poor,
+        (Some(q), None) => q > poor,
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod reinit_tests {
+    use super::needs_reinit;
+
+    #[test]
+    fn reinit_on_a_cost_jump_or_a_poor_absolute_cost() {
+        // The ratio test alone: 0.5 → 1.2 is a jump of 2.4×, under 3×.
+        assert!(!needs_reinit(Some(1.2), Some(0.5), 3.0, 1.5));
+        assert!(needs_reinit(Some(1.6), Some(0.5), 3.0, 1.5));
+        // A poor warm fit after a poor frame (4.7 after 1.8): caught by the absolute bound.
+        assert!(needs_reinit(Some(4.7), Some(1.8), 3.0, 1.5));
+        assert!(!needs_reinit(Some(4.7), Some(1.8), 3.0, f64::INFINITY));
+        assert!(needs_reinit(Some(2.0), None, 3.0, 1.5));
+        assert!(!needs_reinit(None, Some(1.0), 3.0, 1.5));
     }
 }
