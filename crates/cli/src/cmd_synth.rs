@@ -33,7 +33,8 @@ pub struct SynthArgs {
     /// Comma-separated subjects, `Sub03` or `3` (default: all 8).
     #[arg(long, value_delimiter = ',')]
     pub subjects: Vec<String>,
-    /// Comma-separated actions (default: each object's own).
+    /// Comma-separated actions (default: each object's own); each sequence takes the next one its
+    /// object has in BEHAVE, and an object with none of them is an error.
     #[arg(long, value_delimiter = ',')]
     pub actions: Vec<String>,
     /// Turn off every sensor effect (noise, dropouts, flying pixels, mask and keypoint errors);

@@ -52,7 +52,8 @@ pub struct SynthConfig {
     pub objects: Vec<String>,
     /// Subjects (1..=8) to use (empty = all), cycled over sequences.
     pub subjects: Vec<u32>,
-    /// Actions to use (empty = each object's own list).
+    /// Actions to use (empty = each object's own list); each sequence takes the next of these that
+    /// its object has in BEHAVE ([`actions_for`]), and an object with none of them is an error.
     pub actions: Vec<String>,
     /// Sensor effects.
     pub sensor: SensorOptions,
@@ -170,7 +171,17 @@ impl SynthConfig {
             let action = if self.actions.is_empty() {
                 own[round % own.len()].to_string()
             } else {
-                self.actions[(i + round) % self.actions.len()].clone()
+                // Only the object's own BEHAVE actions (the pairs whose motions are checked).
+                let given: Vec<&String> =
+                    self.actions.iter().filter(|a| own.contains(&a.as_str())).collect();
+                if given.is_empty() {
+                    return Err(SynthError::Arg(format!(
+                        "none of --actions {} is an action of `{object}`; its actions: {}",
+                        self.actions.join(","),
+                        own.join(", ")
+                    )));
+                }
+                given[(i + round) % given.len()].clone()
             };
             behaviour(&object, &action)?;
             let subject = subs[i % subs.len()];

@@ -249,4 +249,16 @@ fn bad_arguments_are_rejected_with_clear_errors() {
     let mut c = config(true);
     c.width = 10;
     assert!(behave_synth::generate(&c, dir.path()).unwrap_err().to_string().contains("resolution"));
+    // An action the object does not have in BEHAVE (its motion is not checked) is refused...
+    let mut c = config(true);
+    c.objects = vec!["chairwood".into()];
+    c.actions = vec!["typing".into()];
+    let e = c.plan().unwrap_err().to_string();
+    assert!(e.contains("typing") && e.contains("chairwood") && e.contains("sit"), "{e}");
+    // ... and a list mixing objects takes, per sequence, the actions its object has.
+    c.objects = vec!["chairwood".into(), "keyboard".into()];
+    c.actions = vec!["typing".into(), "sit".into()];
+    let plan = c.plan().unwrap();
+    assert_eq!(plan[0].action, "sit");
+    assert_eq!(plan[1].action, "typing");
 }
