@@ -25,7 +25,7 @@ use std::path::Path;
 
 /// Person and occluded-object mask names of camera `k` in the chosen container, and the names
 /// in the other container (removed when a frame is rewritten, so a folder never holds both).
-pub(crate) fn mask_files(k: u32, jpeg: bool) -> ([String; 2], [String; 2]) {
+fn mask_files(k: u32, jpeg: bool) -> ([String; 2], [String; 2]) {
     let [pm_png, pm_jpg] = layout::person_mask_files(k);
     let om = layout::object_mask_files(k);
     let (om_png, om_jpg) = (om[0].clone(), om[2].clone());
@@ -81,7 +81,7 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SynthError + '_ {
 }
 
 /// Total size of the files under `dir` (recursively), bytes.
-pub(crate) fn folder_bytes(dir: &Path) -> u64 {
+fn folder_bytes(dir: &Path) -> u64 {
     let Ok(rd) = std::fs::read_dir(dir) else { return 0 };
     rd.flatten()
         .map(|e| match e.file_type() {

@@ -265,14 +265,14 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
     let mut dates: Vec<&str> = plan.iter().map(|p| p.date.as_str()).collect();
     dates.sort();
     dates.dedup();
-    let mut stages: Vec<DateScene> = Vec::new();
+    let mut scenes: Vec<DateScene> = Vec::new();
     for (di, d) in dates.iter().enumerate() {
-        let stage = DateScene::new(cfg, d, &rays)?;
-        for (i, c) in stage.rig.cameras.iter().enumerate() {
+        let scene = DateScene::new(cfg, d, &rays)?;
+        for (i, c) in scene.rig.cameras.iter().enumerate() {
             w::write_camera_config(out, d, i as u32, &c.cam_to_world).map_err(data_err)?;
         }
-        write_background(cfg, out, di, &stage)?;
-        stages.push(stage);
+        write_background(cfg, out, di, &scene)?;
+        scenes.push(scene);
     }
     // One body per gender in the plan, shared by its sequences.
     let mut genders: Vec<Gender> = plan.iter().map(|p| subject_gender(p.subject)).collect();
@@ -297,10 +297,10 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
         .map(|(si, p)| {
             let missing = || SynthError::Other(format!("{}: set-up missing", p.name));
             let model = models.iter().find(|m| m.name == p.object).ok_or_else(missing)?;
-            let stage = stages.iter().find(|s| s.date == p.date).ok_or_else(missing)?;
+            let scene = scenes.iter().find(|s| s.date == p.date).ok_or_else(missing)?;
             let gender = subject_gender(p.subject);
             let body = bodies.iter().find(|b| b.0 == gender).map(|b| &b.1).ok_or_else(missing)?;
-            let shared = Shared { body, model, stage, rays: &rays };
+            let shared = Shared { body, model, scene, rays: &rays };
             sequence(cfg, out, si, p, &shared, &clock, &writer, &bar)
         })
         .collect();
@@ -321,9 +321,9 @@ pub fn generate(cfg: &SynthConfig, out: &Path) -> Result<Summary> {
 /// `info.json`'s `empty` names. BEHAVE's own background content is not documented; this layout
 /// reuses the frame file names so the frame readers load it, and a mean over it (here one
 /// frame) serves BEHAVE's optional background removal (`|depth − bkg| < tol`).
-fn write_background(cfg: &SynthConfig, out: &Path, di: usize, stage: &DateScene) -> Result<()> {
-    let dir = CapturePaths::new(out).background_dir(&stage.date);
-    stage.rooms.par_iter().enumerate().try_for_each(|(k, view)| {
+fn write_background(cfg: &SynthConfig, out: &Path, di: usize, scene: &DateScene) -> Result<()> {
+    let dir = CapturePaths::new(out).background_dir(&scene.date);
+    scene.rooms.par_iter().enumerate().try_for_each(|(k, view)| {
         let mut rng = ChaCha8Rng::seed_from_u64(frame_seed(cfg.seed, usize::MAX - di, 0, k));
         let (wd, ht) = (cfg.width, cfg.height);
         let depth =
@@ -361,7 +361,7 @@ impl DateScene {
 struct Shared<'a> {
     body: &'a Body,
     model: &'a ObjectModel,
-    stage: &'a DateScene,
+    scene: &'a DateScene,
     rays: &'a PixelRays,
 }
 
@@ -378,7 +378,7 @@ fn sequence(
 ) -> Result<Summary> {
     let root = CapturePaths::new(out);
     let gender = subject_gender(p.subject);
-    let (body, model, rig) = (shared.body, shared.model, &shared.stage.rig);
+    let (body, model, rig) = (shared.body, shared.model, &shared.scene.rig);
     let betas: Vec<f64> = subject_betas(p.subject).into_iter().take(body.num_betas).collect();
     // The motion is evaluated only at the written instants (the frame names' times).
     let times: Vec<f64> = (0..cfg.frames).map(|fi| fi as f64 / cfg.fps).collect();
@@ -441,7 +441,7 @@ fn sequence(
         folder: &folder,
         rig,
         rays: shared.rays,
-        rooms: &shared.stage.rooms,
+        rooms: &shared.scene.rooms,
         body_colours: body_face_colours(&body.faces, body.part_labels.as_deref()),
         landmarks: Landmarks::new(body, &betas),
         obj_colours: object_face_colours(model),

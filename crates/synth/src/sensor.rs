@@ -173,8 +173,13 @@ fn inverse_normal_cdf(p: f64) -> f64 {
 /// sample per depth pixel.
 #[inline(always)]
 pub fn standard_normal(rng: &mut ChaCha8Rng) -> f32 {
-    let t = normal_quantiles();
-    let u: u32 = rng.random();
+    normal_from_word(normal_quantiles(), rng.random())
+}
+
+/// [`standard_normal`] of a given 32-bit word `u` with the quantile table `t`: the top 12 bits
+/// pick the quantile, the low 20 interpolate to the next.
+#[inline(always)]
+fn normal_from_word(t: &[f32; 4096], u: u32) -> f32 {
     let i = (u >> 20) as usize;
     let f = (u & 0xF_FFFF) as f32 * (1.0 / 1_048_576.0);
     let j = (i + 1).min(4095);
@@ -220,10 +225,7 @@ pub fn depth_to_sensor(
         for row in d.chunks_mut(width) {
             noise_rng.fill(&mut words[..row.len()]);
             for (x, &u) in row.iter_mut().zip(&words) {
-                let i = (u >> 20) as usize;
-                let f = (u & 0xF_FFFF) as f32 * (1.0 / 1_048_576.0);
-                let (a, b) = (t[i], t[(i + 1).min(4095)]);
-                let z = a + f * (b - a);
+                let z = normal_from_word(t, u);
                 let v = *x + (0.001 + 0.0015 * *x) * z + bias_unit * (0.001 + 0.001 * *x);
                 // Missing stays missing.
                 *x = if *x > 0.0 { v } else { 0.0 };

@@ -1,7 +1,7 @@
 //! End-to-end checks of a small simulated capture against its own ground truth, read back
 //! through `behave_data` and geom's camera functions (independent of the simulator's code).
 
-use behave_data::Capture;
+use behave_data::{Capture, Frame, Sequence};
 use behave_geom::spatial::MeshIndex;
 use behave_geom::{Camera, ply, raster};
 use behave_synth::generate::{BodyChoice, SynthConfig};
@@ -23,13 +23,20 @@ fn config(clean: bool) -> SynthConfig {
     }
 }
 
+/// The first sequence of the capture under `root` and its first frame, read back through
+/// `behave_data`.
+fn first_frame(root: &Path) -> (Sequence, Frame) {
+    let cap = Capture::open(root).unwrap();
+    let seq = cap.sequence(&cap.sequences[0]).unwrap();
+    let frame = seq.frame_list().into_iter().next().unwrap();
+    (seq, frame)
+}
+
 /// Median distance (m) of the masked depth of every camera, back-projected with the written
 /// calibration, to the union of the GT person and object meshes; and the mask agreement (IoU)
 /// with a fresh render of the GT meshes.
 fn check_frame(root: &Path) -> (f32, f64) {
-    let cap = Capture::open(root).unwrap();
-    let seq = cap.sequence(&cap.sequences[0]).unwrap();
-    let frame = seq.frame_list().into_iter().next().unwrap();
+    let (seq, frame) = first_frame(root);
     let calib = seq.calibration().unwrap();
     let person = ply::read(&frame.paths.person_fit_ply()).unwrap();
     let object = ply::read(&frame.paths.object_fit_ply(&frame.object_folder())).unwrap();
@@ -106,10 +113,8 @@ fn background_is_the_empty_room_behind_every_frame() {
         cfg.sequences = 1;
         cfg.frames = 1;
         behave_synth::generate(&cfg, dir.path()).unwrap();
-        let cap = Capture::open(dir.path()).unwrap();
-        let seq = cap.sequence(&cap.sequences[0]).unwrap();
+        let (seq, frame) = first_frame(dir.path());
         let bg = seq.info.empty_dir(&seq.dir).unwrap();
-        let frame = seq.frame_list().into_iter().next().unwrap();
         let (mut outside, mut inside) = (Vec::new(), Vec::new());
         for k in 0..4u32 {
             let b = behave_data::imageio::read_depth(&bg.join(format!("k{k}.depth.png"))).unwrap();
@@ -153,9 +158,7 @@ fn mask_container_is_switchable_and_never_doubled() {
     // --clean implies lossless masks.
     assert!(!cfg.sensor.jpeg_masks);
     behave_synth::generate(&cfg, dir.path()).unwrap();
-    let cap = Capture::open(dir.path()).unwrap();
-    let seq = cap.sequence(&cap.sequences[0]).unwrap();
-    let frame = seq.frame_list().into_iter().next().unwrap();
+    let (_, frame) = first_frame(dir.path());
     let f = |n: &str| frame.paths.file(n);
     for k in 0..4 {
         assert!(f(&format!("k{k}.person_mask.png")).exists());

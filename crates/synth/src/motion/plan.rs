@@ -286,13 +286,7 @@ impl Ctx<'_> {
                 Plan { rest, hold: rest, contacts: vec![c], foot, ..Plan::default() }
             }
             Behaviour::Slide { one_hand: true, .. } => {
-                let c = Contact {
-                    effector: Effector::RightHand,
-                    point: o.handle,
-                    normal: o.handle_n,
-                    weight: 1.0,
-                    palm: Vector3::zeros(),
-                };
+                let c = self.handle_contact();
                 let at = |gap: f64| Rigid {
                     r: ident,
                     t: Vector3::new(-0.22 - o.handle.x, 0.0, -gap - o.handle.z),
@@ -358,16 +352,21 @@ impl Ctx<'_> {
         }
     }
 
+    /// The right hand, fully weighted, on the object's handle (palm axis left to the sequence).
+    fn handle_contact(&self) -> Contact {
+        Contact {
+            effector: Effector::RightHand,
+            point: self.info.handle,
+            normal: self.info.handle_n,
+            weight: 1.0,
+            palm: Vector3::zeros(),
+        }
+    }
+
     /// One hand on the handle: picked up in front on the right, carried hanging at the right side.
     fn one_hand_plan(&self) -> Plan {
         let o = &self.info;
-        let c = Contact {
-            effector: Effector::RightHand,
-            point: o.handle,
-            normal: o.handle_n,
-            weight: 1.0,
-            palm: Vector3::zeros(),
-        };
+        let c = self.handle_contact();
         // Turned a quarter so the thin side faces the leg, with the handle's normal outward.
         let mut r = script::yaw(std::f64::consts::FRAC_PI_2);
         if (r * o.handle_n).x > 1e-6 {
