@@ -165,16 +165,7 @@ impl HoiNet {
     pub fn point_features(&self, feats: &[Tensor<5>], points: Tensor<3>) -> Tensor<3> {
         let [b, n, _] = points.dims();
         let device = points.device();
-        let d = self.displacement;
-        let offsets: [[f32; 3]; 7] = [
-            [0.0, 0.0, 0.0],
-            [-d, 0.0, 0.0],
-            [d, 0.0, 0.0],
-            [0.0, -d, 0.0],
-            [0.0, d, 0.0],
-            [0.0, 0.0, -d],
-            [0.0, 0.0, d],
-        ];
+        let offsets = displacement_offsets(self.displacement);
         let shifted: Vec<Tensor<3>> = offsets
             .iter()
             .map(|o| {
@@ -369,6 +360,21 @@ impl HoiNet {
 
 fn host_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().convert::<f32>().try_to_vec::<f32>().expect("float tensor")
+}
+
+/// IF-Net's point displacements, in the feature channel order `c * 7 + d` of
+/// [`HoiNet::point_features`]: the point itself, then ∓`d` along x, y and z (`d` in the units of
+/// the query points). The host inference path uses the same list, so both agree by construction.
+pub(crate) fn displacement_offsets(d: f32) -> [[f32; 3]; 7] {
+    [
+        [0.0, 0.0, 0.0],
+        [-d, 0.0, 0.0],
+        [d, 0.0, 0.0],
+        [0.0, -d, 0.0],
+        [0.0, d, 0.0],
+        [0.0, 0.0, -d],
+        [0.0, 0.0, d],
+    ]
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@
 //! sampled corner adds a contiguous channel vector.
 
 use crate::grid::{Corners, Volume};
-use crate::model::{Epilogue, HostLinear, Isa, Packed, gemm};
+use crate::model::{Epilogue, HostLinear, Isa, Packed, displacement_offsets, gemm};
 
 /// Row block of the kernels that every buffer is padded to (the largest `MR`).
 const ROWS: usize = 12;
@@ -102,16 +102,7 @@ impl Decoders {
             head.rest = layers.into_iter().skip(1).map(|l| Layer::new(l, isa)).collect();
             assert!(!head.rest.is_empty(), "decoders have more than one layer");
         }
-        let d = displacement;
-        let offsets = [
-            [0.0, 0.0, 0.0],
-            [-d, 0.0, 0.0],
-            [d, 0.0, 0.0],
-            [0.0, -d, 0.0],
-            [0.0, d, 0.0],
-            [0.0, 0.0, -d],
-            [0.0, 0.0, d],
-        ];
+        let offsets = displacement_offsets(displacement);
         Decoders { isa, offsets, columns, w1_all, w1_dist, b1, fold, heads }
     }
 
