@@ -40,6 +40,9 @@ pub struct TrainArgs {
     /// Compute device: `flex` (CPU) or `wgpu` (GPU; needs a build with `--features wgpu`).
     #[arg(long, default_value = "flex")]
     pub device: String,
+    /// Training engine: `fast` (the host engine, CPU) or `burn` (burn's autodiff on `--device`).
+    #[arg(long, default_value = "fast")]
+    pub engine: String,
 }
 
 /// Refuses to train into a folder that already holds files unless `resume`.
@@ -79,6 +82,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     check_run_folder(&a.out, a.resume)?;
     crate::models::check(&a.model)?;
     behave_net::device::by_name(&a.device)?;
+    let engine = behave_net::train::TrainEngine::by_name(&a.engine)?;
     let capture = crate::cmd_data::open_capture(&a.data)?;
     let split = capture.split()?.with_context(|| {
         format!(
@@ -153,6 +157,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     cfg.learning_rate = a.lr;
     cfg.seed = a.seed;
     cfg.device = a.device.clone();
+    cfg.engine = engine;
     let steps = (a.epochs * train_set.len().div_ceil(cfg.batch_size)) as u64;
     let pb = behave_jobs::progress::bar(steps, "train");
     let started = std::time::Instant::now();

@@ -1,10 +1,13 @@
 //! Network benchmarks: `lite` inference for one frame with 30k queries (the host path, its
 //! encoder alone, distances only, and the tensor path it replaces), and one training step
-//! (forward + backward + Adam) for `lite` and `paper`. `cargo bench -p behave-net --bench net`
-//! (set `BEHAVE_BENCH_PAPER=0` to skip the slow `paper` step).
+//! (forward + backward + Adam) for `lite` and `paper`, and `lite` steps at 5k and 20k points on
+//! both training engines (`fast`, the host engine, and `burn`). `cargo bench -p behave-net
+//! --bench net` (set `BEHAVE_BENCH_PAPER=0` to skip the slow `paper` step, `BEHAVE_BENCH_ONLY=
+//! engines` to run only the engine comparison; `RAYON_NUM_THREADS` sets the threads).
 
 use behave_geom::timing::cpu_secs;
 use behave_net::batch::make_batch;
+use behave_net::engine::{Engine, HostBatch};
 use behave_net::loss::{LossWeights, loss};
 use behave_net::{HoiNet, NetConfig, NetInput, Predictor, TrainingSample};
 use burn::optim::{AdamConfig, GradientsParams};
@@ -66,8 +69,40 @@ fn report(what: &str, (wall, cpu): (f64, f64)) {
     println!("{what:<56} median {wall:7.3} s wall, {cpu:7.3} s CPU");
 }
 
+/// One `lite` step at 5k and 20k points on each engine.
+fn engine_steps(s: &TrainingSample) {
+    let cfg = NetConfig::lite();
+    let w = LossWeights::default();
+    for n in [5_000usize, 20_000] {
+        let ad = Device::flex().autodiff();
+        let mut net = HoiNet::new(&cfg, &ad);
+        let mut engine = Engine::new(&net, &cfg);
+        let host = Device::flex();
+        let t = median_wall_cpu(5, || {
+            let b = make_batch(&[s], cfg.resolution, n, 0, &host).unwrap();
+            engine.step(&HostBatch::from_batch(&b), 1e-3, &w, cfg.distance_clamp);
+        });
+        report(&format!("lite step, fast engine ({}k points)", n / 1000), t);
+        let mut optim = AdamConfig::new().init();
+        let t = median_wall_cpu(3, || {
+            let b = make_batch(&[s], cfg.resolution, n, 0, &ad).unwrap();
+            let out = net.forward(b.voxels, b.points);
+            let (total, _) = loss(&out, &b.targets, &w, cfg.distance_clamp);
+            let grads = GradientsParams::from_grads(total.backward(), &net);
+            net = optim.step(1e-3, net.clone(), grads);
+        });
+        report(&format!("lite step, burn engine ({}k points)", n / 1000), t);
+    }
+}
+
 fn main() {
     let s = synthetic_sample(30_000);
+    println!("threads: {}", rayon::current_num_threads());
+    if std::env::var("BEHAVE_BENCH_ONLY").is_ok_and(|v| v == "engines") {
+        engine_steps(&s);
+        return;
+    }
+    engine_steps(&s);
     let lite = NetConfig::lite();
     let device = Device::flex();
     let net = HoiNet::new(&lite, &device);

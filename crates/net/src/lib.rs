@@ -9,6 +9,7 @@
 pub mod batch;
 pub mod config;
 pub mod dataset;
+pub mod engine;
 pub mod device;
 pub mod error;
 pub mod grid;

@@ -12,9 +12,9 @@ use crate::grid::{Volume, trilinear};
 /// each, BatchNorm after the second ReLU (as IPNet/BEHAVE).
 #[derive(Module, Debug)]
 pub struct Stage {
-    conv_a: Conv3d,
-    conv_b: Conv3d,
-    norm: BatchNorm,
+    pub(crate) conv_a: Conv3d,
+    pub(crate) conv_b: Conv3d,
+    pub(crate) norm: BatchNorm,
 }
 
 impl Stage {
@@ -41,7 +41,7 @@ impl Stage {
 /// A 4-layer 1×1 Conv1d MLP decoder, optionally grouped (BEHAVE's `make_decoder`).
 #[derive(Module, Debug)]
 pub struct Decoder {
-    layers: Vec<Conv1d>,
+    pub(crate) layers: Vec<Conv1d>,
 }
 
 impl Decoder {
@@ -116,13 +116,13 @@ pub struct NetOutput {
 /// BEHAVE's human–object network (HOTNet), sized by a [`NetConfig`].
 #[derive(Module, Debug)]
 pub struct HoiNet {
-    stages: Vec<Stage>,
-    distance: Decoder,
-    parts: Decoder,
-    correspondence: Decoder,
-    orientation: Decoder,
-    displacement: f32,
-    num_parts: usize,
+    pub(crate) stages: Vec<Stage>,
+    pub(crate) distance: Decoder,
+    pub(crate) parts: Decoder,
+    pub(crate) correspondence: Decoder,
+    pub(crate) orientation: Decoder,
+    pub(crate) displacement: f32,
+    pub(crate) num_parts: usize,
 }
 
 impl HoiNet {
@@ -358,7 +358,7 @@ impl HoiNet {
     }
 }
 
-fn host_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+pub(crate) fn host_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().convert::<f32>().try_to_vec::<f32>().expect("float tensor")
 }
 

@@ -1,9 +1,14 @@
 //! Training: Adam over shuffled samples with augmentation, per-epoch validation, checkpoints,
 //! a CSV log and a loss-curve PNG in the run folder; resumable and deterministic for a seed.
 //!
+//! Two engines compute the steps ([`TrainEngine`]): `fast`, the host engine of
+//! [`crate::engine`] (default), and `burn`, burn's autodiff on the configured device.
+//!
 //! Run folder layout: `model.bpk` + `model.json` (latest weights and configuration),
-//! `train_state.json` (finished epochs and the log), `log.csv`, `loss.png`.
-//! Resuming restores the weights and the epoch counter; Adam's moment estimates restart.
+//! `train_state.json` (finished epochs and the log), `log.csv`, `loss.png`, and with the `fast`
+//! engine `optimizer.bin` (Adam's moments). Resuming restores the weights and the epoch counter;
+//! with `fast` also Adam's state, so a resumed run gives bit-identical weights to an
+//! uninterrupted one; with `burn` Adam's moment estimates restart.
 
 use std::path::Path;
 
@@ -16,12 +21,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::batch::make_batch;
 use crate::config::NetConfig;
+use crate::engine::{Adam, Engine, HostBatch};
 use crate::error::{NetError, Result};
 use crate::input::NetInput;
 use crate::loss::{LossValues, LossWeights, loss};
 use crate::model::HoiNet;
 use crate::targets::{TrainingSample, augment};
 use crate::weights;
+
+/// Adam's state of the `fast` engine in a run folder.
+pub const OPTIMIZER_FILE: &str = "optimizer.bin";
 
 /// Training settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,6 +58,32 @@ pub struct TrainConfig {
     /// Compute device by name ([`crate::device::by_name`]: `flex` or, with the `wgpu` feature, `wgpu`).
     #[serde(default = "default_device")]
     pub device: String,
+    /// Which engine computes the steps (absent in states written before it existed: `fast`).
+    #[serde(default)]
+    pub engine: TrainEngine,
+}
+
+/// The engine that computes training steps.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainEngine {
+    /// The host engine ([`crate::engine::Engine`]): CPU only, several times faster than burn's
+    /// autodiff on `flex` (BENCHMARKS.md).
+    #[default]
+    Fast,
+    /// burn's autodiff on [`TrainConfig::device`] (`flex` or `wgpu`).
+    Burn,
+}
+
+impl TrainEngine {
+    /// Parses `fast` or `burn`.
+    pub fn by_name(name: &str) -> Result<TrainEngine> {
+        match name {
+            "fast" => Ok(TrainEngine::Fast),
+            "burn" => Ok(TrainEngine::Burn),
+            other => Err(NetError::Data(format!("unknown engine `{other}` (fast, burn)"))),
+        }
+    }
 }
 
 fn default_device() -> String {
@@ -70,6 +105,7 @@ impl TrainConfig {
             dropout: 0.1,
             noise: 0.003,
             device: default_device(),
+            engine: TrainEngine::default(),
         }
     }
 }
@@ -103,6 +139,10 @@ pub struct TrainState {
     /// Training samples skipped because their clouds did not fit the network's grid.
     #[serde(default)]
     pub skipped: usize,
+    /// Adam steps stored in `optimizer.bin` with this state (`fast` engine): a resumed run
+    /// uses that file only when its step count matches.
+    #[serde(default)]
+    pub optimizer_steps: Option<u64>,
 }
 
 /// Trains (or resumes) a run in `run_dir`. `on_step` is called after every step with the epoch,
@@ -143,10 +183,42 @@ pub fn train(
     } else {
         (
             HoiNet::new(&cfg.net, &device),
-            TrainState { config: cfg.clone(), epochs_done: 0, log: vec![], skipped: 0 },
+            TrainState {
+                config: cfg.clone(),
+                epochs_done: 0,
+                log: vec![],
+                skipped: 0,
+                optimizer_steps: None,
+            },
         )
     };
     let mut optim = AdamConfig::new().init();
+    let optimizer_path = run_dir.join(OPTIMIZER_FILE);
+    let host = crate::device::by_name("flex")?;
+    let mut fast = match cfg.engine {
+        TrainEngine::Burn => None,
+        TrainEngine::Fast => {
+            if cfg.device != "flex" && cfg.device != "cpu" {
+                return Err(NetError::Data(format!(
+                    "the fast engine runs on the host; device `{}` needs `--engine burn`",
+                    cfg.device
+                )));
+            }
+            let mut e = Engine::new(&net, &cfg.net);
+            if resume && state.optimizer_steps.is_some() && optimizer_path.exists() {
+                let adam = Adam::load(&optimizer_path)?;
+                if Some(adam.time()) == state.optimizer_steps {
+                    e.set_adam(adam, &optimizer_path)?;
+                } else {
+                    tracing::warn!(
+                        "{}: optimizer state does not belong to the last checkpoint; Adam restarts",
+                        optimizer_path.display()
+                    );
+                }
+            }
+            Some(e)
+        }
+    };
     for epoch in state.epochs_done + 1..=cfg.epochs {
         let started = std::time::Instant::now();
         let mut order: Vec<usize> = (0..train_set.len()).collect();
@@ -189,12 +261,21 @@ pub fn train(
             if refs.is_empty() {
                 continue;
             }
-            let batch =
-                make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &device)?;
-            let out = net.forward(batch.voxels, batch.points);
-            let (total, values) = loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp);
-            let grads = GradientsParams::from_grads(total.backward(), &net);
-            net = optim.step(cfg.learning_rate, net, grads);
+            let clamp = cfg.net.distance_clamp;
+            let values = if let Some(engine) = fast.as_mut() {
+                let batch =
+                    make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &host)?;
+                let batch = HostBatch::from_batch(&batch);
+                engine.step(&batch, cfg.learning_rate, &cfg.weights, clamp)
+            } else {
+                let batch =
+                    make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &device)?;
+                let out = net.forward(batch.voxels, batch.points);
+                let (total, values) = loss(&out, &batch.targets, &cfg.weights, clamp);
+                let grads = GradientsParams::from_grads(total.backward(), &net);
+                net = optim.step(cfg.learning_rate, net, grads);
+                values
+            };
             sum += values.total as f64;
             for (acc, v) in terms.iter_mut().zip([
                 values.distance,
@@ -206,6 +287,9 @@ pub fn train(
             }
             steps += 1;
             on_step(epoch, step, &values);
+        }
+        if let Some(engine) = &fast {
+            net = engine.to_net(&device);
         }
         let val_loss = validate(&net, val_set, cfg)?;
         state.log.push(EpochLog {
@@ -225,6 +309,11 @@ pub fn train(
             }),
         });
         state.epochs_done = epoch;
+        state.optimizer_steps = None;
+        if let Some(engine) = &fast {
+            engine.adam().save(&optimizer_path)?;
+            state.optimizer_steps = Some(engine.adam().time());
+        }
         checkpoint(&net, &state, run_dir)?;
     }
     Ok((net, state))

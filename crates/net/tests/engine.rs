@@ -1,0 +1,81 @@
+//! The `fast` training engine end to end: exact resume, and a `tiny` model overfitting one frame.
+
+use behave_geom::TriMesh;
+use behave_geom::nalgebra::Matrix3;
+use behave_geom::spatial::shapes::{cuboid, uv_sphere};
+use behave_net::targets::{canonical_axes, make_sample, posed_axes};
+use behave_net::train::TrainEngine;
+use behave_net::{GroundTruth, NetConfig, Predictor, QuerySpec, TrainConfig, TrainingSample};
+
+/// A sphere "body" with 14 horizontal part bands and a box "object" beside it.
+fn sample(num_points: usize, seed: u64) -> TrainingSample {
+    let body: TriMesh = uv_sphere([0.0, 0.0, 2.0], 0.4, 12, 18);
+    let parts: Vec<u8> = body.vertices.iter().map(|v| ((v[1] + 0.4) / 0.8 * 13.99) as u8).collect();
+    let canonical: Vec<[f32; 3]> = body.vertices.iter().map(|v| [v[0], v[1], v[2] - 2.0]).collect();
+    let object = cuboid([0.45, -0.2, 1.8], [0.75, 0.1, 2.1]);
+    let axes = posed_axes(&canonical_axes(&object.vertices), &Matrix3::identity());
+    let gt = GroundTruth {
+        body: &body,
+        body_parts: &parts,
+        body_canonical: &canonical,
+        object: &object,
+        object_axes: axes,
+    };
+    let spec = QuerySpec { num_points, ..QuerySpec::default() };
+    let human = body.sample_surface(2000, 1).points;
+    let obj = object.sample_surface(800, 2).points;
+    make_sample(human, obj, &gt, &spec, seed).unwrap()
+}
+
+#[test]
+fn fast_engine_resumes_exactly() {
+    let train = vec![sample(1500, 3), sample(1500, 4)];
+    let mut cfg = TrainConfig::new(NetConfig::tiny());
+    assert_eq!(cfg.engine, TrainEngine::Fast, "fast is the default engine");
+    cfg.points_per_sample = 500;
+    cfg.epochs = 4;
+    let straight = tempfile::tempdir().unwrap();
+    behave_net::train(&train, &[], &cfg, straight.path(), false, |_, _, _| {}).unwrap();
+    let split = tempfile::tempdir().unwrap();
+    let mut first = cfg.clone();
+    first.epochs = 2;
+    behave_net::train(&train, &[], &first, split.path(), false, |_, _, _| {}).unwrap();
+    let mut steps = 0;
+    let (_, state) =
+        behave_net::train(&train, &[], &cfg, split.path(), true, |_, _, _| steps += 1).unwrap();
+    assert_eq!(steps, 4, "two more epochs of two steps");
+    assert_eq!(state.epochs_done, 4);
+    assert_eq!(state.optimizer_steps, Some(8));
+    for f in ["model.bpk", "optimizer.bin"] {
+        let a = std::fs::read(straight.path().join(f)).unwrap();
+        let b = std::fs::read(split.path().join(f)).unwrap();
+        assert!(a == b, "{f} differs between the straight and the resumed run");
+    }
+}
+
+#[test]
+fn tiny_overfits_one_frame_with_the_fast_engine() {
+    let s = sample(3000, 11);
+    let mut cfg = TrainConfig::new(NetConfig::tiny());
+    cfg.epochs = 150;
+    cfg.points_per_sample = 3000;
+    cfg.learning_rate = 3e-3;
+    cfg.max_rotation = 0.0;
+    cfg.dropout = 0.0;
+    cfg.noise = 0.0;
+    let dir = tempfile::tempdir().unwrap();
+    let (net, _) =
+        behave_net::train(std::slice::from_ref(&s), &[], &cfg, dir.path(), false, |_, _, _| {})
+            .unwrap();
+    let predictor = Predictor::new(&net, cfg.net.clone());
+    let input = predictor.input(&s.human_cloud, &s.object_cloud).unwrap();
+    // Points near the body, where parts are defined by the nearest surface.
+    let near: Vec<usize> = (0..s.points.len()).filter(|&i| s.dist_human[i] < 0.05).collect();
+    let pts: Vec<[f32; 3]> = near.iter().map(|&i| s.points[i]).collect();
+    let pred = predictor.predict(&input, &pts);
+    let p = cfg.net.num_parts;
+    let right = near.iter().enumerate().filter(|(k, i)| pred.part(*k, p) == s.parts[**i] as usize);
+    let accuracy = right.count() as f64 / near.len() as f64;
+    assert!(near.len() > 500, "{} points near the body", near.len());
+    assert!(accuracy > 0.9, "part accuracy {accuracy:.3} after {} steps", cfg.epochs);
+}
