@@ -179,6 +179,12 @@ impl Engine {
         params::into_net(HoiNet::new(&self.config, device), &self.params)
     }
 
+    /// The parameters, flat, tensor after tensor in burn's layouts (encoder stages, then the
+    /// decoders' layers; see the `params` module).
+    pub fn parameters(&self) -> &[f32] {
+        &self.params.data
+    }
+
     /// Adam's state (moments and step count).
     pub fn adam(&self) -> &Adam {
         &self.adam
