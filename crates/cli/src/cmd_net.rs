@@ -9,9 +9,10 @@ use behave_net::{NetConfig, Predictor, QuerySpec, TrainConfig};
 /// Arguments of `behave train`.
 #[derive(clap::Args, Debug)]
 pub struct TrainArgs {
-    /// Dataset root in BEHAVE layout with fits (e.g. from `behave synth`).
-    #[arg(long)]
-    pub data: PathBuf,
+    /// Dataset root in BEHAVE layout with fits (e.g. from `behave synth`); repeat to train on
+    /// several (their split.json train lists are joined, and their test lists).
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
     /// Network configuration: `tiny`, `lite` (CPU default) or `paper`.
     #[arg(long, default_value = "lite")]
     pub config: String,
@@ -40,6 +41,21 @@ pub struct TrainArgs {
     /// Compute device: `flex` (CPU) or `wgpu` (GPU; needs a build with `--features wgpu`).
     #[arg(long, default_value = "flex")]
     pub device: String,
+    /// Steps per epoch (checkpoint, log line and validation after each); default one pass over
+    /// the training frames. Runs over thousands of frames use e.g. 500 to checkpoint often.
+    #[arg(long)]
+    pub steps_per_epoch: Option<usize>,
+    /// Validation frames: only evenly spaced test sequences whose frames add up to about this many
+    /// are loaded and used, after each epoch and in metrics.json (default: all test frames).
+    #[arg(long)]
+    pub val_frames: Option<usize>,
+    /// Folder that holds the sample caches (`cache/` for the first `--data`, `cache1/`, … for
+    /// the others); default `--out`. Another run's folder reuses its caches.
+    #[arg(long)]
+    pub cache_root: Option<PathBuf>,
+    /// Largest augmentation rotation about the vertical, degrees (0 = off).
+    #[arg(long, default_value_t = 180.0)]
+    pub max_rotation_deg: f32,
 }
 
 /// Refuses to train into a folder that already holds files unless `resume`.
@@ -79,57 +95,83 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     check_run_folder(&a.out, a.resume)?;
     crate::models::check(&a.model)?;
     behave_net::device::by_name(&a.device)?;
-    let capture = crate::cmd_data::open_capture(&a.data)?;
-    let split = capture.split()?.with_context(|| {
-        format!(
-            "{} has no split.json (train/test sequence lists); `behave synth` writes one",
-            a.data.display()
-        )
-    })?;
+    if !(a.max_rotation_deg.is_finite() && (0.0..=180.0).contains(&a.max_rotation_deg)) {
+        bail!("--max-rotation-deg {} must be within 0..=180", a.max_rotation_deg);
+    }
+    if a.steps_per_epoch == Some(0) || a.val_frames == Some(0) {
+        bail!("--steps-per-epoch and --val-frames must be at least 1");
+    }
     let spec = QuerySpec::default();
-    let cache = a.out.join("cache");
     let mut bodies: std::collections::HashMap<String, behave_body::Body> = Default::default();
     let mut failures: Vec<String> = Vec::new();
-    let mut load = |seqs: &[String],
-                    what: &str|
-     -> anyhow::Result<Vec<behave_net::TrainingSample>> {
-        let opened: Vec<_> = seqs.iter().filter_map(|s| capture.sequence(s).ok()).collect();
-        let n: usize = opened.iter().map(|s| s.frames.len()).sum();
-        let pb = behave_jobs::progress::bar(n as u64, what);
-        let mut samples = Vec::new();
-        for seq in &opened {
-            // `open` follows each sequence's gender, as in `behave track`.
-            let spec_s = crate::models::for_gender(&a.model, seq.gender());
-            if !bodies.contains_key(&spec_s) {
-                bodies.insert(spec_s.clone(), crate::models::load(&spec_s)?);
-            }
-            let body = &bodies[&spec_s];
-            let names = std::slice::from_ref(&seq.name);
-            let (mut s, failed) =
-                load_samples(&capture, body, names, &cache, &spec, a.seed, false, &|| pb.inc(1))?;
-            samples.append(&mut s);
-            for f in &failed {
-                eprintln!("warning: {}: {}", f.frame, f.error);
-                failures.push(format!("{}: {}", f.frame, f.error));
-            }
-        }
-        pb.finish_and_clear();
-        Ok(samples)
-    };
-    let train_set = load(&split.train, "train data")?;
-    let val_set = load(&split.test, "val data")?;
-    if train_set.is_empty() {
-        let why = if split.train.is_empty() {
+    let (mut train_set, mut val_set) = (Vec::new(), Vec::new());
+    let (mut n_train_seqs, mut n_test_seqs) = (0usize, 0usize);
+    for (di, data) in a.data.iter().enumerate() {
+        let capture = crate::cmd_data::open_capture(data)?;
+        let split = capture.split()?.with_context(|| {
             format!(
-                "{}/split.json has 0 training sequences (its `train` list is empty); add \
-                 sequences to it (`behave synth --sequences 2` or more puts one in each list)",
-                a.data.display()
+                "{} has no split.json (train/test sequence lists); `behave synth` writes one",
+                data.display()
+            )
+        })?;
+        n_train_seqs += split.train.len();
+        n_test_seqs += split.test.len();
+        // One cache folder per dataset (sequence names may repeat across datasets).
+        let root = a.cache_root.as_ref().unwrap_or(&a.out);
+        let cache = if di == 0 { root.join("cache") } else { root.join(format!("cache{di}")) };
+        let mut load =
+            |seqs: &[String], what: &str| -> anyhow::Result<Vec<behave_net::TrainingSample>> {
+                let opened: Vec<_> = seqs.iter().filter_map(|s| capture.sequence(s).ok()).collect();
+                let n: usize = opened.iter().map(|s| s.frames.len()).sum();
+                let pb = behave_jobs::progress::bar(n as u64, what);
+                let mut samples = Vec::new();
+                for seq in &opened {
+                    // `open` follows each sequence's gender, as in `behave track`.
+                    let spec_s = crate::models::for_gender(&a.model, seq.gender());
+                    if !bodies.contains_key(&spec_s) {
+                        bodies.insert(spec_s.clone(), crate::models::load(&spec_s)?);
+                    }
+                    let body = &bodies[&spec_s];
+                    let names = std::slice::from_ref(&seq.name);
+                    let (mut s, failed) =
+                        load_samples(&capture, body, names, &cache, &spec, a.seed, false, &|| {
+                            pb.inc(1)
+                        })?;
+                    samples.append(&mut s);
+                    for f in &failed {
+                        eprintln!("warning: {}: {}", f.frame, f.error);
+                        failures.push(format!("{}: {}", f.frame, f.error));
+                    }
+                }
+                pb.finish_and_clear();
+                Ok(samples)
+            };
+        train_set.append(&mut load(&split.train, "train data")?);
+        let test = match a.val_frames {
+            Some(want) => {
+                // Evenly spaced test sequences, as many as give about `want` frames overall.
+                let per_data = want.div_ceil(a.data.len());
+                let frames = |n: &String| capture.sequence(n).map(|s| s.frames.len()).unwrap_or(0);
+                let mean =
+                    split.test.iter().map(frames).sum::<usize>().max(1) / split.test.len().max(1);
+                let k = per_data.div_ceil(mean.max(1)).min(split.test.len());
+                (0..k).map(|i| split.test[i * split.test.len() / k.max(1)].clone()).collect()
+            }
+            None => split.test.clone(),
+        };
+        val_set.append(&mut load(&test, "val data")?);
+    }
+    let data_names = a.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ");
+    if train_set.is_empty() {
+        let why = if n_train_seqs == 0 {
+            format!(
+                "split.json of {data_names} has 0 training sequences (its `train` list is empty); \
+                 add sequences to it (`behave synth --sequences 2` or more puts one in each list)"
             )
         } else if failures.is_empty() {
             format!(
-                "the {} training sequences of split.json have no frames with fits \
-                 (person/fit02 and <cat>/fit01)",
-                split.train.len()
+                "the {n_train_seqs} training sequences of split.json have no frames with fits \
+                 (person/fit02 and <cat>/fit01)"
             )
         } else {
             format!(
@@ -138,13 +180,13 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
                 failures[0]
             )
         };
-        bail!("no usable training frames in {}: {why}", a.data.display());
+        bail!("no usable training frames in {data_names}: {why}");
     }
     if val_set.is_empty() {
         eprintln!(
             "warning: no validation frames ({} test sequences in split.json): no validation \
              loss or metrics will be reported",
-            split.test.len()
+            n_test_seqs
         );
     }
     let mut cfg = TrainConfig::new(net);
@@ -153,7 +195,10 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     cfg.learning_rate = a.lr;
     cfg.seed = a.seed;
     cfg.device = a.device.clone();
-    let steps = (a.epochs * train_set.len().div_ceil(cfg.batch_size)) as u64;
+    cfg.steps_per_epoch = a.steps_per_epoch;
+    cfg.max_rotation = a.max_rotation_deg.to_radians();
+    let per_epoch = cfg.steps_per_epoch.unwrap_or(train_set.len().div_ceil(cfg.batch_size));
+    let steps = (a.epochs * per_epoch) as u64;
     let pb = behave_jobs::progress::bar(steps, "train");
     let started = std::time::Instant::now();
     let (net, state) =

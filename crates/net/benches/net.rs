@@ -38,6 +38,9 @@ fn synthetic_sample(n: usize) -> TrainingSample {
         parts: (0..n).map(|i| (i % 14) as u8).collect(),
         correspondence: vec![[0.0, 0.1, 0.0]; n],
         orientation: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        orientation_alternatives: vec![[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]],
+        orientation_rows: [true; 3],
+        object: "box".into(),
         points,
     }
 }

@@ -36,6 +36,11 @@ pub fn make_batch(
     let (mut vox, mut pts, mut dh, mut dob, mut parts, mut corr, mut orient) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut corr_planar = vec![0f32; b * 3 * n];
+    // Symmetry-equivalent orientation targets, padded to the batch's largest count by
+    // repeating each sample's first (a repeated alternative does not change the minimum).
+    let k_max = samples.iter().map(|s| s.orientation_alternatives.len()).max().unwrap_or(1).max(1);
+    let mut alts = Vec::with_capacity(b * k_max * 9);
+    let mut rows = Vec::with_capacity(b * 9);
     for (bi, s) in samples.iter().enumerate() {
         let input = NetInput::new(&s.human_cloud, &s.object_cloud, resolution)?;
         vox.push(input.tensor(device));
@@ -56,6 +61,11 @@ pub fn make_batch(
             }
         }
         orient.extend_from_slice(&s.orientation);
+        for k in 0..k_max {
+            let a = s.orientation_alternatives.get(k).unwrap_or(&s.orientation);
+            alts.extend_from_slice(a);
+        }
+        rows.extend((0..9).map(|j| if s.orientation_rows[j / 3] { 1.0f32 } else { 0.0 }));
     }
     corr.extend(corr_planar);
     Ok(Batch {
@@ -67,6 +77,11 @@ pub fn make_batch(
             parts: Tensor::from_data(TensorData::new(parts, [b, 1, n]), device),
             correspondence: Tensor::from_data(TensorData::new(corr, [b, 3, n]), device),
             orientation: Tensor::from_data(TensorData::new(orient, [b, 9, 1]), device),
+            orientation_alternatives: Tensor::from_data(
+                TensorData::new(alts, [b, k_max, 9, 1]),
+                device,
+            ),
+            orientation_rows: Tensor::from_data(TensorData::new(rows, [b, 1, 9, 1]), device),
         },
     })
 }

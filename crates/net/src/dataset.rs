@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use crate::error::{NetError, Result};
 use crate::targets::{
-    GroundTruth, QuerySpec, TrainingSample, canonical_axes, make_sample, posed_axes,
+    GroundTruth, QuerySpec, TrainingSample, canonical_axes, make_sample, orientation_targets,
 };
 
 /// A frame that could not be turned into a sample, with the reason.
@@ -59,13 +59,21 @@ pub fn load_samples(
     let results: Vec<std::result::Result<TrainingSample, FrameFailure>> = jobs
         .par_iter()
         .map(|(seq, frame, cache, s)| {
-            let r = if !force && cache.exists() {
-                read_cache(cache)
-            } else {
+            let make = || {
                 build(capture, seq, frame, body, &parts, &canonical, spec, *s).and_then(|sample| {
                     write_cache(cache, &sample)?;
                     Ok(sample)
                 })
+            };
+            // A cache that cannot be read (corrupt, or written by an older version without
+            // the symmetry-aware targets) is rebuilt, with a warning.
+            let r = if !force && cache.exists() {
+                read_cache(cache).or_else(|err| {
+                    tracing::warn!("{err}; rebuilding the sample");
+                    make()
+                })
+            } else {
+                make()
             };
             tick();
             r.map_err(|e| FrameFailure {
@@ -102,14 +110,19 @@ fn build(
     let pose = frame.object_fit().map_err(de)?;
     let object_mesh = template.posed(&pose);
     let rotation = behave_geom::rotation::exp(&Vector3::from(pose.angle));
-    let axes = posed_axes(&canonical_axes(&template.mesh.vertices), &rotation);
+    let orientation = orientation_targets(
+        &canonical_axes(&template.mesh.vertices),
+        &rotation,
+        &template.symmetry,
+    );
     let (human, object) = clouds(capture, seq, frame)?;
     let gt = GroundTruth {
         body: &body_mesh,
         body_parts: parts,
         body_canonical: canonical,
         object: &object_mesh,
-        object_axes: axes,
+        object_orientation: orientation,
+        object_name: seq.object(),
     };
     make_sample(human, object, &gt, spec, seed)
 }
@@ -188,6 +201,19 @@ fn write_cache(path: &Path, s: &TrainingSample) -> Result<()> {
         ("parts", NdArray::from_u8(&[n], s.parts.clone()).map_err(e)?),
         ("correspondence", NdArray::from_f32(&[n, 3], flat3(&s.correspondence)).map_err(e)?),
         ("orientation", NdArray::from_f32(&[3, 3], s.orientation.to_vec()).map_err(e)?),
+        (
+            "orientation_alternatives",
+            NdArray::from_f32(
+                &[s.orientation_alternatives.len(), 3, 3],
+                s.orientation_alternatives.iter().flatten().copied().collect::<Vec<f32>>(),
+            )
+            .map_err(e)?,
+        ),
+        (
+            "orientation_rows",
+            NdArray::from_u8(&[3], s.orientation_rows.map(u8::from).to_vec()).map_err(e)?,
+        ),
+        ("object", NdArray::from_u8(&[s.object.len()], s.object.as_bytes().to_vec()).map_err(e)?),
     ];
     let items: Vec<(&str, &NdArray)> = arrays.iter().map(|(k, a)| (*k, a)).collect();
     behave_pyio::npz::write(path, &items, true).map_err(e)
@@ -212,6 +238,24 @@ fn read_cache(path: &Path) -> Result<TrainingSample> {
         .collect();
     let correspondence = tri(f32s(take("correspondence")?, "correspondence")?);
     let o = f32s(take("orientation")?, "orientation")?;
+    // Caches written before the symmetry-aware targets lack these arrays: an error, so that the
+    // caller rebuilds the sample (see `load_samples`).
+    let alts = f32s(take("orientation_alternatives")?, "orientation_alternatives")?;
+    let bytes = |a: NdArray, k: &str| -> Result<Vec<u8>> {
+        Ok(a.to_i64()
+            .map_err(|x| e(format!("`{k}`: {x}")))?
+            .iter()
+            .map(|&v| v.clamp(0, 255) as u8)
+            .collect())
+    };
+    let rows = bytes(take("orientation_rows")?, "orientation_rows")?;
+    let object = String::from_utf8(bytes(take("object")?, "object")?)
+        .map_err(|_| e("`object` is not UTF-8".into()))?;
+    if alts.is_empty() || alts.len() % 9 != 0 || rows.len() != 3 {
+        return Err(e(
+            "`orientation_alternatives` or `orientation_rows` has the wrong shape".into()
+        ));
+    }
     let n = points.len();
     if dist_human.len() != n
         || dist_object.len() != n
@@ -230,5 +274,11 @@ fn read_cache(path: &Path) -> Result<TrainingSample> {
         parts,
         correspondence,
         orientation: std::array::from_fn(|k| o[k]),
+        orientation_alternatives: alts
+            .chunks_exact(9)
+            .map(|c| std::array::from_fn(|k| c[k]))
+            .collect(),
+        orientation_rows: std::array::from_fn(|k| rows[k] != 0),
+        object,
     })
 }

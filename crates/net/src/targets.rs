@@ -42,8 +42,70 @@ pub struct GroundTruth<'a> {
     pub body_canonical: &'a [[f32; 3]],
     /// Posed object mesh.
     pub object: &'a TriMesh,
-    /// Object principal axes as rows (row-major 3×3), see [`posed_axes`].
-    pub object_axes: [f32; 9],
+    /// The object's orientation targets (see [`orientation_targets`]).
+    pub object_orientation: OrientationTarget,
+    /// Object name (e.g. `boxlarge`), kept with the sample for per-object metrics.
+    pub object_name: &'a str,
+}
+
+/// The object-orientation target of a sample, symmetry-aware.
+///
+/// The network predicts the object's principal axes as rows ([`posed_axes`]). For an object with
+/// rotational symmetry several poses give the same observation, so several targets are equally
+/// right: the loss and the metric take the minimum over `alternatives`. A continuous symmetry
+/// (a cylinder's axis, a ball) leaves the axes perpendicular to it undefined: only the `rows`
+/// marked `true` are supervised and scored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrientationTarget {
+    /// Every equivalent axes matrix (rows, row-major 3×3), the object's own pose first;
+    /// duplicates (over the defined rows) removed.
+    pub alternatives: Vec<[f32; 9]>,
+    /// Which of the 3 axis rows are defined.
+    pub rows: [bool; 3],
+}
+
+impl OrientationTarget {
+    /// The target of an asymmetric object: one matrix, all rows defined.
+    pub fn single(axes: [f32; 9]) -> Self {
+        OrientationTarget { alternatives: vec![axes], rows: [true; 3] }
+    }
+
+    /// Whether the object's symmetry makes more than one target right (or leaves rows undefined).
+    pub fn is_symmetric(&self) -> bool {
+        self.alternatives.len() > 1 || self.rows != [true; 3]
+    }
+}
+
+/// The symmetry-aware orientation target of a template with canonical axes `canonical` (rows,
+/// [`canonical_axes`]) posed by `rotation` (world ← template), for the template's symmetry
+/// `group` (detected in the template's frame): the axes of every pose `R·D` for the group's
+/// discrete elements `D`; with a continuous axis only the row along that axis (within 10°)
+/// is defined, with full rotational symmetry none is.
+pub fn orientation_targets(
+    canonical: &Matrix3<f64>,
+    rotation: &Matrix3<f64>,
+    group: &behave_geom::symmetry::SymmetryGroup,
+) -> OrientationTarget {
+    use behave_geom::symmetry::Continuous;
+    let rows: [bool; 3] = match group.continuous {
+        Continuous::None => [true; 3],
+        Continuous::Full => [false; 3],
+        Continuous::Axis { axis } => {
+            let a = Vector3::from(axis).normalize();
+            std::array::from_fn(|i| {
+                canonical.row(i).transpose().dot(&a).abs() > 10f64.to_radians().cos()
+            })
+        }
+    };
+    let mut alternatives: Vec<[f32; 9]> = Vec::new();
+    for d in std::iter::once(Matrix3::identity()).chain(group.discrete()) {
+        let t = posed_axes(canonical, &(rotation * d));
+        let same = |u: &[f32; 9]| (0..9).all(|k| !rows[k / 3] || (u[k] - t[k]).abs() < 1e-4);
+        if !alternatives.iter().any(same) {
+            alternatives.push(t);
+        }
+    }
+    OrientationTarget { alternatives, rows }
 }
 
 /// One training sample: the input clouds and the query points with their targets.
@@ -63,8 +125,16 @@ pub struct TrainingSample {
     pub parts: Vec<u8>,
     /// Canonical body position of the closest body point, metres.
     pub correspondence: Vec<[f32; 3]>,
-    /// Object principal axes (rows), shared by all points.
+    /// Object principal axes (rows), shared by all points: the object's own pose, the first of
+    /// [`TrainingSample::orientation_alternatives`].
     pub orientation: [f32; 9],
+    /// Every orientation target equally right under the object's symmetry (the first is
+    /// `orientation`); see [`OrientationTarget`].
+    pub orientation_alternatives: Vec<[f32; 9]>,
+    /// Which axis rows of the orientation are defined (a continuous symmetry leaves some free).
+    pub orientation_rows: [bool; 3],
+    /// Object name (empty when unknown).
+    pub object: String,
 }
 
 /// Draws query points and computes their targets. Deterministic for a seed.
@@ -84,6 +154,9 @@ pub fn make_sample(
             gt.body_parts.len(),
             gt.body_canonical.len()
         )));
+    }
+    if gt.object_orientation.alternatives.is_empty() {
+        return Err(NetError::Data("orientation target without any alternative".into()));
     }
     if spec.sigmas.len() != spec.ratios.len() || spec.sigmas.is_empty() {
         return Err(NetError::Data(
@@ -135,7 +208,10 @@ pub fn make_sample(
         points,
         parts,
         correspondence,
-        orientation: gt.object_axes,
+        orientation: gt.object_orientation.alternatives[0],
+        orientation_alternatives: gt.object_orientation.alternatives.clone(),
+        orientation_rows: gt.object_orientation.rows,
+        object: gt.object_name.to_string(),
     })
 }
 
@@ -217,13 +293,15 @@ pub fn rotate_about_vertical(sample: &mut TrainingSample, angle: f32, pivot: [f3
     sample.human_cloud.iter_mut().for_each(rot);
     sample.object_cloud.iter_mut().for_each(rot);
     sample.points.iter_mut().for_each(rot);
-    let mut o = sample.orientation;
-    for r in 0..3 {
-        let (x, z) = (o[r * 3], o[r * 3 + 2]);
-        o[r * 3] = c * x + s * z;
-        o[r * 3 + 2] = -s * x + c * z;
-    }
-    sample.orientation = o;
+    let turn = |o: &mut [f32; 9]| {
+        for r in 0..3 {
+            let (x, z) = (o[r * 3], o[r * 3 + 2]);
+            o[r * 3] = c * x + s * z;
+            o[r * 3 + 2] = -s * x + c * z;
+        }
+    };
+    turn(&mut sample.orientation);
+    sample.orientation_alternatives.iter_mut().for_each(turn);
 }
 
 /// Augments a sample in place: rotation about the vertical, dropout of observed points, Gaussian
@@ -247,5 +325,88 @@ pub fn augment(sample: &mut TrainingSample, max_angle: f32, dropout: f32, noise:
                 *c += noise * g;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use behave_geom::spatial::shapes::{cuboid, uv_sphere};
+    use behave_geom::symmetry::{DetectOptions, detect};
+
+    fn turned() -> Matrix3<f64> {
+        behave_geom::rotation::exp(&Vector3::new(0.3, -1.1, 0.4))
+    }
+
+    #[test]
+    fn a_box_has_four_equivalent_targets_that_all_describe_its_pose() {
+        // A 0.6 × 0.4 × 0.2 m box: D2 (three half-turns), so 4 targets, all rows defined.
+        let b = cuboid([-0.3, -0.2, -0.1], [0.3, 0.2, 0.1]);
+        let group = detect(&b, &DetectOptions::default());
+        let a = canonical_axes(&b.vertices);
+        let t = orientation_targets(&a, &turned(), &group);
+        assert_eq!(t.alternatives.len(), 4, "{}", group.describe());
+        assert_eq!(t.rows, [true; 3]);
+        assert!(t.is_symmetric());
+        assert_eq!(t.alternatives[0], posed_axes(&a, &turned()));
+        // Each alternative is the axes of a pose that places the box identically: its rows are
+        // ± the primary's rows.
+        for alt in &t.alternatives {
+            for r in 0..3 {
+                let dot: f32 = (0..3).map(|c| alt[r * 3 + c] * t.alternatives[0][r * 3 + c]).sum();
+                assert!((dot.abs() - 1.0).abs() < 1e-4, "{alt:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_ball_has_no_defined_axis_and_an_asymmetric_shape_one_target() {
+        let ball = uv_sphere([0.0; 3], 0.3, 24, 48);
+        let g = detect(&ball, &DetectOptions::default());
+        let t = orientation_targets(&canonical_axes(&ball.vertices), &turned(), &g);
+        assert_eq!(t.rows, [false; 3], "{}", g.describe());
+        // An L of two boxes has no symmetry.
+        let mut l = cuboid([0.0, 0.0, 0.0], [0.6, 0.1, 0.1]);
+        let leg = cuboid([0.0, 0.1, 0.0], [0.1, 0.4, 0.25]);
+        let off = l.vertices.len() as u32;
+        l.vertices.extend_from_slice(&leg.vertices);
+        l.faces.extend(leg.faces.iter().map(|f| [f[0] + off, f[1] + off, f[2] + off]));
+        let g = detect(&l, &DetectOptions::default());
+        let t = orientation_targets(&canonical_axes(&l.vertices), &turned(), &g);
+        assert_eq!(t.alternatives.len(), 1, "{}", g.describe());
+        assert!(!t.is_symmetric());
+    }
+
+    #[test]
+    fn rotation_about_the_vertical_turns_every_alternative() {
+        let b = cuboid([-0.3, -0.2, -0.1], [0.3, 0.2, 0.1]);
+        let group = detect(&b, &DetectOptions::default());
+        let a = canonical_axes(&b.vertices);
+        let t = orientation_targets(&a, &turned(), &group);
+        let mut s = TrainingSample {
+            human_cloud: vec![],
+            object_cloud: vec![],
+            points: vec![],
+            dist_human: vec![],
+            dist_object: vec![],
+            parts: vec![],
+            correspondence: vec![],
+            orientation: t.alternatives[0],
+            orientation_alternatives: t.alternatives.clone(),
+            orientation_rows: t.rows,
+            object: "box".into(),
+        };
+        let angle = 0.7f32;
+        rotate_about_vertical(&mut s, angle, [0.0; 3]);
+        // The same as computing the targets of the turned pose (rotation about y by -angle in
+        // the row convention used by `rotate_about_vertical`: x' = c x + s z, z' = -s x + c z).
+        let yaw = behave_geom::rotation::exp(&Vector3::new(0.0, angle as f64, 0.0));
+        let want = orientation_targets(&a, &(yaw * turned()), &group);
+        for (got, w) in s.orientation_alternatives.iter().zip(&want.alternatives) {
+            for k in 0..9 {
+                assert!((got[k] - w[k]).abs() < 1e-5, "{got:?} vs {w:?}");
+            }
+        }
+        assert_eq!(s.orientation, s.orientation_alternatives[0]);
     }
 }

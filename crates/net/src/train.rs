@@ -46,6 +46,16 @@ pub struct TrainConfig {
     pub dropout: f32,
     /// Gaussian jitter of observed points, metres.
     pub noise: f32,
+    /// Steps per epoch (a checkpoint, a log line and a validation after each): `None` = one pass
+    /// over the training samples. With a value the samples are drawn as one stream of
+    /// seeded shuffled passes, epoch `e` taking the next `steps_per_epoch` batches, so that long
+    /// runs on many frames checkpoint often and resume exactly where they stopped.
+    #[serde(default)]
+    pub steps_per_epoch: Option<usize>,
+    /// Validation samples used per epoch (an evenly spaced subset of the validation set; `None`
+    /// = all). The final metrics of `behave train` use all of them.
+    #[serde(default)]
+    pub val_samples: Option<usize>,
     /// Compute device by name ([`crate::device::by_name`]: `flex` or, with the `wgpu` feature, `wgpu`).
     #[serde(default = "default_device")]
     pub device: String,
@@ -69,6 +79,8 @@ impl TrainConfig {
             max_rotation: std::f32::consts::PI,
             dropout: 0.1,
             noise: 0.003,
+            steps_per_epoch: None,
+            val_samples: None,
             device: default_device(),
         }
     }
@@ -149,10 +161,7 @@ pub fn train(
     let mut optim = AdamConfig::new().init();
     for epoch in state.epochs_done + 1..=cfg.epochs {
         let started = std::time::Instant::now();
-        let mut order: Vec<usize> = (0..train_set.len()).collect();
-        order.shuffle(&mut ChaCha8Rng::seed_from_u64(
-            cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9),
-        ));
+        let order = epoch_order(train_set.len(), cfg, epoch);
         let mut sum = 0.0f64;
         let mut steps = 0usize;
         let mut terms = [0.0f64; 4];
@@ -207,7 +216,7 @@ pub fn train(
             steps += 1;
             on_step(epoch, step, &values);
         }
-        let val_loss = validate(&net, val_set, cfg)?;
+        let val_loss = validate(&net, &val_subset(val_set, cfg.val_samples), cfg)?;
         state.log.push(EpochLog {
             epoch,
             train_loss: (sum / steps.max(1) as f64) as f32,
@@ -228,6 +237,49 @@ pub fn train(
         checkpoint(&net, &state, run_dir)?;
     }
     Ok((net, state))
+}
+
+/// The sample indices of epoch `epoch` (from 1), in order. Without `steps_per_epoch` a seeded
+/// shuffle of all samples; with it the next `steps_per_epoch × batch_size` entries of the stream
+/// of seeded shuffled passes (pass `p` shuffled with seed `seed ^ (p + 1)·φ`), so that a run
+/// resumed at any epoch continues the same stream.
+pub fn epoch_order(len: usize, cfg: &TrainConfig, epoch: usize) -> Vec<usize> {
+    let pass = |p: usize| {
+        let mut order: Vec<usize> = (0..len).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(
+            cfg.seed ^ (p as u64 + 1).wrapping_mul(0x9E37_79B9),
+        ));
+        order
+    };
+    let Some(steps) = cfg.steps_per_epoch else {
+        return pass(epoch - 1);
+    };
+    if len == 0 {
+        return vec![];
+    }
+    let per = steps * cfg.batch_size.max(1);
+    let start = (epoch - 1) * per;
+    let mut out = Vec::with_capacity(per);
+    let mut p = start / len;
+    let mut cached = (p, pass(p));
+    for k in start..start + per {
+        if k / len != p {
+            p = k / len;
+            cached = (p, pass(p));
+        }
+        out.push(cached.1[k % len]);
+    }
+    out
+}
+
+/// An evenly spaced subset of at most `max` validation samples (all when `None`).
+pub fn val_subset(val_set: &[TrainingSample], max: Option<usize>) -> Vec<TrainingSample> {
+    match max {
+        Some(m) if m < val_set.len() => {
+            (0..m).map(|i| val_set[i * val_set.len() / m.max(1)].clone()).collect()
+        }
+        _ => val_set.to_vec(),
+    }
 }
 
 /// Mean loss over `val_set` in inference mode (BatchNorm running statistics), `None` when empty.

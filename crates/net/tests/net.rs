@@ -3,7 +3,9 @@
 use behave_geom::TriMesh;
 use behave_geom::nalgebra::Matrix3;
 use behave_geom::spatial::shapes::{cuboid, uv_sphere};
-use behave_net::targets::{canonical_axes, make_sample, posed_axes, rotation_from_axes};
+use behave_net::targets::{
+    OrientationTarget, canonical_axes, make_sample, posed_axes, rotation_from_axes,
+};
 use behave_net::{GroundTruth, NetConfig, Predictor, QuerySpec, TrainConfig, TrainingSample};
 
 fn frame() -> (TriMesh, Vec<u8>, Vec<[f32; 3]>, TriMesh) {
@@ -22,7 +24,8 @@ fn sample(spec: &QuerySpec, seed: u64) -> TrainingSample {
         body_parts: &parts,
         body_canonical: &canonical,
         object: &object,
-        object_axes: axes,
+        object_orientation: OrientationTarget::single(axes),
+        object_name: "box",
     };
     let human = body.sample_surface(2000, 1).points;
     let obj = object.sample_surface(800, 2).points;
