@@ -9,8 +9,8 @@
 pub mod batch;
 pub mod config;
 pub mod dataset;
-pub mod engine;
 pub mod device;
+pub mod engine;
 pub mod error;
 pub mod grid;
 pub mod input;

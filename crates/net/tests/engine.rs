@@ -3,8 +3,8 @@
 use behave_geom::TriMesh;
 use behave_geom::nalgebra::Matrix3;
 use behave_geom::spatial::shapes::{cuboid, uv_sphere};
-use behave_net::targets::{canonical_axes, make_sample, posed_axes};
 use behave_net::engine::Engine;
+use behave_net::targets::{OrientationTarget, canonical_axes, make_sample, posed_axes};
 use behave_net::train::TrainEngine;
 use behave_net::{GroundTruth, NetConfig, Predictor, QuerySpec, TrainConfig, TrainingSample};
 
@@ -21,7 +21,8 @@ fn sample(num_points: usize, seed: u64, sigmas: Vec<f32>) -> TrainingSample {
         body_parts: &parts,
         body_canonical: &canonical,
         object: &object,
-        object_axes: axes,
+        object_orientation: OrientationTarget::single(axes),
+        object_name: "box",
     };
     let ratios = vec![1.0 / sigmas.len() as f32; sigmas.len()];
     let spec = QuerySpec { num_points, sigmas, ratios };

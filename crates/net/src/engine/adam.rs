@@ -89,7 +89,10 @@ impl Adam {
         let word = |k: usize| u64::from_le_bytes(bytes[k..k + 8].try_into().expect("8 bytes"));
         let (time, len) = (word(8), word(16) as usize);
         if bytes.len() != 24 + 8 * len {
-            return Err(err(format!("optimizer state of {len} parameters has {} bytes", bytes.len())));
+            return Err(err(format!(
+                "optimizer state of {len} parameters has {} bytes",
+                bytes.len()
+            )));
         }
         let floats: Vec<f32> = bytes[24..]
             .chunks_exact(4)

@@ -51,7 +51,11 @@ pub(crate) fn sample(
                         let cs = level.corners(q);
                         let c = level.channels;
                         let start = cols[l] + d * c;
-                        level.accumulate::<false>(&cs, &corner_offsets[l], &mut row[start..start + c]);
+                        level.accumulate::<false>(
+                            &cs,
+                            &corner_offsets[l],
+                            &mut row[start..start + c],
+                        );
                     }
                 }
             }
@@ -191,7 +195,15 @@ pub(crate) fn col_sums(x: &[f32], ld: usize, n: usize, out: &mut [f32]) {
 
 /// `g[i] = 0` wherever the activation `a[i] <= 0` (ReLU), on `[n][w]` blocks of both (row
 /// strides `g_ld`, `a_ld`; `a` from `a_off`).
-pub(crate) fn mask_relu(g: &mut [f32], g_ld: usize, a: &[f32], a_off: usize, a_ld: usize, n: usize, w: usize) {
+pub(crate) fn mask_relu(
+    g: &mut [f32],
+    g_ld: usize,
+    a: &[f32],
+    a_off: usize,
+    a_ld: usize,
+    n: usize,
+    w: usize,
+) {
     for i in 0..n {
         let ar = &a[a_off + i * a_ld..a_off + i * a_ld + w];
         for (gv, av) in g[i * g_ld..i * g_ld + w].iter_mut().zip(ar) {

@@ -59,11 +59,7 @@ pub(crate) fn matmul(
         }
         return;
     }
-    let par = if threads > 1 {
-        gemm::Parallelism::Rayon(threads)
-    } else {
-        gemm::Parallelism::None
-    };
+    let par = if threads > 1 { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
     // SAFETY: the views and the output block were bounds-checked above; `dst` is borrowed
     // mutably and does not alias `a` or `b` (shared borrows).
     unsafe {
@@ -113,7 +109,8 @@ mod tests {
                         let want = if j >= n {
                             1.0
                         } else {
-                            let s: f32 = (0..k).map(|q| a[1 + r * 2 + q * 2 * m] * b[q * n + j]).sum();
+                            let s: f32 =
+                                (0..k).map(|q| a[1 + r * 2 + q * 2 * m] * b[q * n + j]).sum();
                             s + if accumulate { 1.0 } else { 0.0 }
                         };
                         assert!((c[r * ld + j] - want).abs() < 1e-4, "{r},{j}");

@@ -76,10 +76,19 @@ impl HostBatch {
         let pts = host(batch.points.clone());
         let dh = host(batch.targets.dist_human.clone());
         let dob = host(batch.targets.dist_object.clone());
-        let parts: Vec<i64> =
-            batch.targets.parts.clone().into_data().convert::<i64>().try_to_vec::<i64>().expect("int tensor");
+        let parts: Vec<i64> = batch
+            .targets
+            .parts
+            .clone()
+            .into_data()
+            .convert::<i64>()
+            .try_to_vec::<i64>()
+            .expect("int tensor");
         let corr = host(batch.targets.correspondence.clone());
         let orient = host(batch.targets.orientation.clone());
+        let alts = host(batch.targets.orientation_alternatives.clone());
+        let k = batch.targets.orientation_alternatives.dims()[1];
+        let rows = host(batch.targets.orientation_rows.clone());
         let samples = (0..b)
             .map(|bi| {
                 let mut voxels = Volume::zeros([r; 3], c);
@@ -94,9 +103,8 @@ impl HostBatch {
                         }
                     }
                 }
-                let points = (0..n)
-                    .map(|i| std::array::from_fn(|a| pts[(bi * n + i) * 3 + a]))
-                    .collect();
+                let points =
+                    (0..n).map(|i| std::array::from_fn(|a| pts[(bi * n + i) * 3 + a])).collect();
                 let targets = HostTargets {
                     dist_human: dh[bi * n..(bi + 1) * n].to_vec(),
                     dist_object: dob[bi * n..(bi + 1) * n].to_vec(),
@@ -104,7 +112,11 @@ impl HostBatch {
                     correspondence: (0..n)
                         .map(|i| std::array::from_fn(|a| corr[(bi * 3 + a) * n + i]))
                         .collect(),
-                    orientation: std::array::from_fn(|k| orient[bi * 9 + k]),
+                    orientation: std::array::from_fn(|j| orient[bi * 9 + j]),
+                    orientation_alternatives: (0..k)
+                        .map(|a| std::array::from_fn(|j| alts[(bi * k + a) * 9 + j]))
+                        .collect(),
+                    orientation_rows: std::array::from_fn(|j| rows[bi * 9 + j]),
                 };
                 HostSample { voxels, points, targets }
             })
@@ -233,7 +245,7 @@ impl Engine {
         assert!(b > 0, "empty batch");
         self.prepare(batch);
         let stats = self.encode_forward(batch);
-        let count: usize =
+        let count: f32 =
             batch.samples.iter().map(|s| objective::orientation_count(&s.targets, weights)).sum();
         let mut values = [0f64; 4];
         self.pack_first_layers();
@@ -342,10 +354,8 @@ impl Engine {
             let mut dgamma = vec![0f32; cout];
             let mut dbeta = vec![0f32; cout];
             {
-                let (zs, mut dys): (Vec<&Volume>, Vec<&mut Volume>) = self.ws.samples[..nb]
-                    .iter_mut()
-                    .map(|w| (&w.z[s], &mut w.dlevels[s]))
-                    .unzip();
+                let (zs, mut dys): (Vec<&Volume>, Vec<&mut Volume>) =
+                    self.ws.samples[..nb].iter_mut().map(|w| (&w.z[s], &mut w.dlevels[s])).unzip();
                 conv::bn_backward(&zs, mean, var, &gamma, eps, &mut dys, &mut dgamma, &mut dbeta);
             }
             let wa = self.conv_matrix(Params::stage(s, 0), cin, cout);
@@ -358,7 +368,16 @@ impl Engine {
             for w in samples[..nb].iter_mut() {
                 w.da[s].data.fill(0.0);
                 let da = Some(&mut w.da[s]);
-                conv::backward(&w.a[s], &w.dlevels[s], &wb, stride, &mut dwb, &mut dbb, da, partial);
+                conv::backward(
+                    &w.a[s],
+                    &w.dlevels[s],
+                    &wb,
+                    stride,
+                    &mut dwb,
+                    &mut dbb,
+                    da,
+                    partial,
+                );
                 conv::relu_mask(&w.a[s], &mut w.da[s]);
                 let dx = if s > 0 { Some(&mut w.dlevels[s - 1]) } else { None };
                 conv::backward(&w.levels[s], &w.da[s], &wa, 1, &mut dwa, &mut dba, dx, partial);
@@ -373,7 +392,8 @@ impl Engine {
             add(&mut self.grads, Params::stage(s, 5), &dbeta);
             add(&mut self.grads, Params::stage(s, 1), &dba);
             add(&mut self.grads, Params::stage(s, 3), &dbb);
-            for (t, dm, ci) in [(Params::stage(s, 0), &dwa, cin), (Params::stage(s, 2), &dwb, cout)] {
+            for (t, dm, ci) in [(Params::stage(s, 0), &dwa, cin), (Params::stage(s, 2), &dwb, cout)]
+            {
                 let (o, _) = self.params.spans[t];
                 let g = &mut self.grads[o..];
                 for co in 0..cout {
@@ -396,7 +416,7 @@ impl Engine {
         weights: &LossWeights,
         clamp: f32,
         batch: usize,
-        orient_count: usize,
+        orient_count: f32,
         values: &mut [f64; 4],
     ) {
         let threads = rayon::current_num_threads();
@@ -443,7 +463,12 @@ impl Engine {
             }
         }
         {
-            let out = HeadOutputs { dist: &acts[0][2], parts: &acts[1][2], corr: &acts[2][2], orient: &acts[3][2] };
+            let out = HeadOutputs {
+                dist: &acts[0][2],
+                parts: &acts[1][2],
+                corr: &acts[2][2],
+                orient: &acts[3][2],
+            };
             let [d0, d1, d2, d3] = dacts;
             let mut g = HeadGrads {
                 dist: &mut d0[2],
@@ -476,7 +501,15 @@ impl Engine {
                 let (dlo, dhi) = dacts[h].split_at_mut(l - 1);
                 let dz = &mut dhi[0];
                 if l < 3 {
-                    decoder::mask_relu(dz, shape.cout, &acts[h][l - 1], 0, shape.cout, n, shape.cout);
+                    decoder::mask_relu(
+                        dz,
+                        shape.cout,
+                        &acts[h][l - 1],
+                        0,
+                        shape.cout,
+                        n,
+                        shape.cout,
+                    );
                 }
                 let (a, off, ld): (&[f32], usize, usize) =
                     if l == 1 { (x1, hcol[h], width) } else { (&acts[h][l - 2], 0, shape.cin) };
@@ -527,7 +560,8 @@ impl Engine {
         let f = cols[channels.len()];
         let widths: Vec<usize> = self.shapes.decoders.iter().map(|d| d[0].cout).collect();
         let width: usize = widths.iter().sum();
-        let orig: Vec<usize> = (0..f).map(|kk| decoder::network_column(&cols, &channels, kk)).collect();
+        let orig: Vec<usize> =
+            (0..f).map(|kk| decoder::network_column(&cols, &channels, kk)).collect();
         resize(&mut self.ws.w1, f * width);
         let mut j = 0;
         for (h, &wh) in widths.iter().enumerate() {

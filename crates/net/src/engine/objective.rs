@@ -16,6 +16,10 @@ pub struct HostTargets {
     pub correspondence: Vec<[f32; 3]>,
     /// Object axes (rows, row-major 3×3), shared by all points.
     pub orientation: [f32; 9],
+    /// Every symmetry-equivalent axes target (the loss takes the nearest); at least one.
+    pub orientation_alternatives: Vec<[f32; 9]>,
+    /// 1 for the supervised entries of the axes (rows a continuous symmetry leaves defined), else 0.
+    pub orientation_rows: [f32; 9],
 }
 
 /// The decoders' outputs of one sample, point-major: `dist [n][2]` (human, object), `parts
@@ -35,14 +39,16 @@ pub(crate) struct HeadGrads<'a> {
     pub(crate) orient: &'a mut [f32],
 }
 
-/// Points supervised by the orientation term in a sample (`dist_object < mask`).
-pub(crate) fn orientation_count(t: &HostTargets, w: &LossWeights) -> usize {
-    t.dist_object.iter().filter(|&&d| d < w.orientation_mask).count()
+/// Entries supervised by the orientation term in a sample: points with `dist_object < mask`
+/// times the defined entries of the axes (the normaliser of `loss::orientation_loss`).
+pub(crate) fn orientation_count(t: &HostTargets, w: &LossWeights) -> f32 {
+    let points = t.dist_object.iter().filter(|&&d| d < w.orientation_mask).count() as f32;
+    points * t.orientation_rows.iter().sum::<f32>()
 }
 
 /// Adds one sample's weighted loss terms to `values` (f64: distance, parts, correspondence,
 /// orientation) and writes the gradients. `batch` is the batch size (the terms are means over
-/// samples); `orient_count` is the orientation mask's count over the whole batch.
+/// samples); `orient_count` is [`orientation_count`] summed over the whole batch.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn sample_loss(
     out: &HeadOutputs,
@@ -50,7 +56,7 @@ pub(crate) fn sample_loss(
     w: &LossWeights,
     clamp: f32,
     batch: usize,
-    orient_count: usize,
+    orient_count: f32,
     num_parts: usize,
     values: &mut [f64; 4],
     g: &mut HeadGrads,
@@ -66,7 +72,16 @@ pub(crate) fn sample_loss(
             let pred = out.dist[i * 2 + k];
             let (v, grad) = if target < clamp {
                 let e = pred - target;
-                (e.abs(), if e > 0.0 { 1.0 } else if e < 0.0 { -1.0 } else { 0.0 })
+                (
+                    e.abs(),
+                    if e > 0.0 {
+                        1.0
+                    } else if e < 0.0 {
+                        -1.0
+                    } else {
+                        0.0
+                    },
+                )
             } else {
                 let e = clamp - pred;
                 if e > 0.0 { (e, -1.0) } else { (0.0, 0.0) }
@@ -126,23 +141,38 @@ pub(crate) fn sample_loss(
     }
     values[1] += ce * wp as f64;
     values[2] += cs * wc as f64;
-    // Orientation: masked squared error over the batch's supervised entries.
-    let denom = orient_count as f32 * 9.0 + 1e-6;
-    let wo = w.orientation / denom;
-    let mut os = 0f64;
+    // Orientation: per sample the nearest symmetry-equivalent target over the supervised
+    // entries (masked points, defined rows), normalised by the batch's supervised entries.
+    let wo = w.orientation / (orient_count + 1e-6);
+    let rows = &t.orientation_rows;
+    let masked = |i: usize| t.dist_object[i] < w.orientation_mask;
+    let mut best = (f64::INFINITY, 0usize);
+    for (k, alt) in t.orientation_alternatives.iter().enumerate() {
+        let mut e2 = 0f64;
+        for i in (0..n).filter(|&i| masked(i)) {
+            let o = &out.orient[i * 9..(i + 1) * 9];
+            for a in 0..9 {
+                let e = (o[a] - alt[a]) * rows[a];
+                e2 += (e * e) as f64;
+            }
+        }
+        if e2 < best.0 {
+            best = (e2, k);
+        }
+    }
+    let alt = t.orientation_alternatives.get(best.1).unwrap_or(&t.orientation);
     for i in 0..n {
         let o = &out.orient[i * 9..(i + 1) * 9];
         let go = &mut g.orient[i * 9..(i + 1) * 9];
-        if t.dist_object[i] < w.orientation_mask {
+        if masked(i) {
             for a in 0..9 {
-                let e = o[a] - t.orientation[a];
-                os += (e * e) as f64;
-                go[a] = 2.0 * e * wo;
+                go[a] = 2.0 * (o[a] - alt[a]) * rows[a] * wo;
             }
         } else {
             go.fill(0.0);
         }
     }
+    let os = if best.0.is_finite() { best.0 } else { 0.0 };
     values[3] += os * wo as f64;
 }
 

@@ -135,7 +135,10 @@ pub(crate) fn from_net(net: &HoiNet) -> Params {
     Params { data, spans, running }
 }
 
-fn set<const D: usize>(p: burn::module::Param<Tensor<D>>, v: &[f32]) -> burn::module::Param<Tensor<D>> {
+fn set<const D: usize>(
+    p: burn::module::Param<Tensor<D>>,
+    v: &[f32],
+) -> burn::module::Param<Tensor<D>> {
     p.map(|t| {
         let shape = t.shape();
         Tensor::from_data(TensorData::new(v.to_vec(), shape), &t.device())

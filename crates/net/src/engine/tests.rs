@@ -16,8 +16,9 @@ fn random_batch(config: &NetConfig, b: usize, n: usize, seed: u64, device: &Devi
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let r = config.resolution;
     let p = config.num_parts;
-    let vox: Vec<f32> =
-        (0..b * 2 * r * r * r).map(|_| if rng.random::<f32>() < 0.15 { 1.0 } else { 0.0 }).collect();
+    let vox: Vec<f32> = (0..b * 2 * r * r * r)
+        .map(|_| if rng.random::<f32>() < 0.15 { 1.0 } else { 0.0 })
+        .collect();
     let pts: Vec<f32> = (0..b * n * 3).map(|_| rng.random_range(-1.1f32..1.1)).collect();
     let dist = |rng: &mut ChaCha8Rng| -> Vec<f32> {
         (0..b * n).map(|_| rng.random_range(0.0f32..0.3)).collect()
@@ -27,6 +28,14 @@ fn random_batch(config: &NetConfig, b: usize, n: usize, seed: u64, device: &Devi
     let parts: Vec<i64> = (0..b * n).map(|_| rng.random_range(0..p as i64)).collect();
     let corr: Vec<f32> = (0..b * 3 * n).map(|_| rng.random_range(-0.5f32..0.5)).collect();
     let orient: Vec<f32> = (0..b * 9).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    // Two alternatives per sample (its own axes and another target); sample 1 and later
+    // supervise only the first axis (a continuous symmetry).
+    let mut alts = Vec::new();
+    for bi in 0..b {
+        alts.extend_from_slice(&orient[bi * 9..bi * 9 + 9]);
+        alts.extend((0..9).map(|_| rng.random_range(-1.0f32..1.0)));
+    }
+    let rows: Vec<f32> = (0..b * 9).map(|k| if k < 9 || k % 9 < 3 { 1.0 } else { 0.0 }).collect();
     Batch {
         voxels: Tensor::from_data(TensorData::new(vox, [b, 2, r, r, r]), device),
         points: Tensor::from_data(TensorData::new(pts, [b, n, 3]), device),
@@ -36,6 +45,11 @@ fn random_batch(config: &NetConfig, b: usize, n: usize, seed: u64, device: &Devi
             parts: Tensor::from_data(TensorData::new(parts, [b, 1, n]), device),
             correspondence: Tensor::from_data(TensorData::new(corr, [b, 3, n]), device),
             orientation: Tensor::from_data(TensorData::new(orient, [b, 9, 1]), device),
+            orientation_alternatives: Tensor::from_data(
+                TensorData::new(alts, [b, 2, 9, 1]),
+                device,
+            ),
+            orientation_rows: Tensor::from_data(TensorData::new(rows, [b, 1, 9, 1]), device),
         },
     }
 }
@@ -116,8 +130,7 @@ fn forward_gradients_and_running_stats_equal_burn_autodiff() {
         let mx = l.iter().copied().fold(f32::MIN, f32::max);
         let z: f32 = l.iter().map(|v| (v - mx).exp()).sum();
         for a in 0..3 {
-            let c: f32 =
-                (0..p).map(|k| corr[i * 3 * p + k * 3 + a] * (l[k] - mx).exp() / z).sum();
+            let c: f32 = (0..p).map(|k| corr[i * 3 * p + k * 3 + a] * (l[k] - mx).exp() / z).sum();
             close(c, wcorr[a * n + i], "correspondence");
         }
         for a in 0..9 {
@@ -203,7 +216,9 @@ fn gradients_match_finite_differences() {
     for t in picks {
         let (o, l) = engine.params.spans[t];
         // The entry with the largest gradient of the tensor (a clear signal above f32 noise).
-        let k = (0..l).max_by(|&a, &b| analytic[o + a].abs().total_cmp(&analytic[o + b].abs())).unwrap();
+        let k = (0..l)
+            .max_by(|&a, &b| analytic[o + a].abs().total_cmp(&analytic[o + b].abs()))
+            .unwrap();
         let g = analytic[o + k];
         let base = engine.params.data[o + k];
         let h = 1e-2f32.max(base.abs() * 1e-2) * 0.1;
@@ -245,7 +260,8 @@ fn sampling_and_scatter_are_adjoint() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let dims = [[6usize, 6, 6], [6, 6, 6], [3, 3, 3]];
     let chans = [2usize, 3, 5];
-    let mut vols: Vec<Volume> = dims.iter().zip(&chans).map(|(d, &c)| Volume::zeros(*d, c)).collect();
+    let mut vols: Vec<Volume> =
+        dims.iter().zip(&chans).map(|(d, &c)| Volume::zeros(*d, c)).collect();
     for v in &mut vols {
         for x in 0..v.dims[0] {
             for y in 0..v.dims[1] {
@@ -258,15 +274,18 @@ fn sampling_and_scatter_are_adjoint() {
             }
         }
     }
-    let pts: Vec<[f32; 3]> = (0..50).map(|_| std::array::from_fn(|_| rng.random_range(-1.2f32..1.2))).collect();
+    let pts: Vec<[f32; 3]> =
+        (0..50).map(|_| std::array::from_fn(|_| rng.random_range(-1.2f32..1.2))).collect();
     let cols = decoder::columns(&chans);
     let f = cols[3];
     let offsets = displacement_offsets(0.3);
     let refs: Vec<&Volume> = vols.iter().collect();
     let mut feats = vec![0f32; pts.len() * f];
     decoder::sample(&refs, &cols, &offsets, &pts, &mut feats);
-    let g: Vec<f32> = (0..pts.len() * (f - cols[1])).map(|_| rng.random_range(-1.0f32..1.0)).collect();
-    let mut grads: Vec<Volume> = vols[1..].iter().map(|v| Volume::zeros(v.dims, v.channels)).collect();
+    let g: Vec<f32> =
+        (0..pts.len() * (f - cols[1])).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    let mut grads: Vec<Volume> =
+        vols[1..].iter().map(|v| Volume::zeros(v.dims, v.channels)).collect();
     let mut gr: Vec<&mut Volume> = grads.iter_mut().collect();
     decoder::scatter(&refs, &cols, &offsets, &pts, &g, &mut gr);
     let lhs: f64 = (0..pts.len())
@@ -329,7 +348,11 @@ fn conv_input_and_weight_gradients_match_finite_differences() {
             wp[k] += h;
             wn[k] -= h;
             let fd = ((value(&x, &wp) - value(&x, &wn)) / (2.0 * h as f64)) as f32;
-            assert!((fd - dw[k]).abs() < 2e-2 * (1.0 + fd.abs()), "s{stride} dW[{k}]: {fd} vs {}", dw[k]);
+            assert!(
+                (fd - dw[k]).abs() < 2e-2 * (1.0 + fd.abs()),
+                "s{stride} dW[{k}]: {fd} vs {}",
+                dw[k]
+            );
         }
         for p in [[0usize, 0, 0], [2, 1, 3], [4, 3, 5], [1, 2, 0]] {
             for c in 0..cin {
