@@ -82,6 +82,24 @@ pub struct LossValues {
     pub orientation: f32,
 }
 
+impl LossValues {
+    /// The values per query point: the distance, part and correspondence terms (sums over the
+    /// `points` query points of a sample) divided by `points`; the orientation term is already a
+    /// mean. What the logs show, so that runs with different `--points` compare.
+    pub fn per_point(self, points: usize) -> LossValues {
+        let n = points.max(1) as f32;
+        let (distance, parts, correspondence) =
+            (self.distance / n, self.parts / n, self.correspondence / n);
+        LossValues {
+            total: distance + parts + correspondence + self.orientation,
+            distance,
+            parts,
+            correspondence,
+            orientation: self.orientation,
+        }
+    }
+}
+
 /// Per-point distance loss against targets clamped at `clamp` metres: `|p − g|` where `g < clamp`,
 /// and `max(clamp − p, 0)` where `g ≥ clamp` (any prediction at or beyond the clamp is right
 /// there). Unlike `|clamp(p) − clamp(g)|` it never loses its gradient: a near-surface point
@@ -238,5 +256,59 @@ mod orientation_tests {
         let ball = orientation_loss(&out, &targets(&[id], [false; 3], dobj, &dev), &w)
             .into_scalar::<f32>();
         assert!(ball.is_finite() && ball.abs() < 1e-6, "{ball}");
+    }
+}
+
+#[cfg(test)]
+mod per_point_tests {
+    use super::*;
+
+    #[test]
+    fn per_point_values_do_not_depend_on_the_number_of_points() {
+        // The same point repeated n times: the summed terms scale with n, the per-point
+        // values do not (the orientation term is a mean already).
+        let dev = Device::flex();
+        let run = |n: usize| {
+            let rep = |v: f32| vec![v; n];
+            let out = NetOutput {
+                dist_human: Tensor::from_data(TensorData::new(rep(0.03), [1, n]), &dev),
+                dist_object: Tensor::from_data(TensorData::new(rep(0.5), [1, n]), &dev),
+                part_logits: Tensor::from_data(
+                    TensorData::new(
+                        (0..14 * n).map(|k| (k / n) as f32 * 0.1).collect(),
+                        [1, 14, n],
+                    ),
+                    &dev,
+                ),
+                correspondence: Tensor::from_data(
+                    TensorData::new(vec![0.1; 3 * n], [1, 3, n]),
+                    &dev,
+                ),
+                orientation: Tensor::from_data(TensorData::new(vec![0.5; 9 * n], [1, 9, n]), &dev),
+            };
+            let id = vec![1.0f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+            let t = BatchTargets {
+                dist_human: Tensor::from_data(TensorData::new(rep(0.01), [1, n]), &dev),
+                dist_object: Tensor::from_data(TensorData::new(rep(0.02), [1, n]), &dev),
+                parts: Tensor::from_data(TensorData::new(vec![3i64; n], [1, 1, n]), &dev),
+                correspondence: Tensor::zeros([1, 3, n], &dev),
+                orientation: Tensor::from_data(TensorData::new(id.clone(), [1, 9, 1]), &dev),
+                orientation_alternatives: Tensor::from_data(
+                    TensorData::new(id, [1, 1, 9, 1]),
+                    &dev,
+                ),
+                orientation_rows: Tensor::ones([1, 1, 9, 1], &dev),
+            };
+            loss(&out, &t, &LossWeights::default(), 0.2).1
+        };
+        let (one, many) = (run(1), run(7));
+        assert!((many.distance / one.distance - 7.0).abs() < 1e-4);
+        let (a, b) = (one.per_point(1), many.per_point(7));
+        for (x, y) in [(a.total, b.total), (a.distance, b.distance), (a.parts, b.parts)] {
+            assert!((x - y).abs() < 1e-4 * x.abs().max(1.0), "{a:?} vs {b:?}");
+        }
+        assert!((a.orientation - b.orientation).abs() < 1e-3, "{a:?} vs {b:?}");
+        // Distance by hand: |0.03 − 0.01| + max(0.2 − 0.5, 0)·0 (target 0.02 < clamp: |0.5 − 0.02|).
+        assert!((a.distance - (0.02 + 0.48)).abs() < 1e-5, "{a:?}");
     }
 }

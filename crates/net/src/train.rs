@@ -285,6 +285,7 @@ pub fn train(
                 net = optim.step(cfg.learning_rate, net, grads);
                 values
             };
+            let values = values.per_point(cfg.points_per_sample);
             sum += values.total as f64;
             for (acc, v) in terms.iter_mut().zip([
                 values.distance,
@@ -394,7 +395,8 @@ pub fn validate(
             Err(e) => return Err(e),
         };
         let out = eval_net.forward(batch.voxels, batch.points);
-        sum += loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp).1.total as f64;
+        let values = loss(&out, &batch.targets, &cfg.weights, cfg.net.distance_clamp).1;
+        sum += values.per_point(cfg.points_per_sample).total as f64;
         used += 1;
     }
     Ok((used > 0).then(|| (sum / used as f64) as f32))
