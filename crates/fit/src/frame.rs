@@ -40,6 +40,9 @@ use crate::terms::priors::{JointLimits, PosePriorTerm, ShapePrior, TemporalBody,
 
 pub use crate::geometry::MIN_POINTS;
 
+mod object_init;
+pub use object_init::{COARSE_ITERS, ICP_ITERS, REFINE_ITERS, REFINED};
+
 /// The inputs of one frame (world metres).
 #[derive(Debug, Clone, Default)]
 pub struct FrameInput {
@@ -71,7 +74,7 @@ pub struct FrameStatus {
     pub object_points: usize,
     /// 2-D detections at or above the confidence threshold.
     pub keypoints_2d: usize,
-    /// Keypoints triangulated.
+    /// Keypoints triangulated (or, seen by one camera only, lifted onto the person cloud).
     pub keypoints_3d: usize,
     /// Person points with network correspondences used by the body solve (`behave` method).
     #[serde(default)]
@@ -267,66 +270,6 @@ impl<'a> Fitter<'a> {
         Ok(Some(solve(&mut p, state.clone(), &self.solver(iters))?))
     }
 
-    /// Cold object initialisation: every principal-axis hypothesis (plus, with guidance and
-    /// `network.rotation_hypothesis`, the rotation of the mean predicted axes) gets a short
-    /// solve. Without `prev` the lowest cost wins, except that the network's hypothesis is kept
-    /// when its cost is within `network.rotation_tolerance` of the lowest (symmetric objects).
-    /// With `prev` (a re-initialisation while tracking) each result is first replaced by its
-    /// symmetric equivalent nearest the previous rotation, and among the results within
-    /// `init.near_tie` of the lowest cost the one nearest the previous rotation wins. The flag
-    /// says whether the network's hypothesis won.
-    fn init_object(
-        &self,
-        input: &FrameInput,
-        object: &[[f64; 3]],
-        state: &State,
-        prev: Option<&State>,
-    ) -> Result<Option<(State, Report, bool)>> {
-        let Some(model) = &self.object else { return Ok(None) };
-        let (Some((cb, b, vb)), Some((_, a, va))) =
-            (init::principal_axes(object), init::principal_axes(&model.vertices))
-        else {
-            return Ok(None);
-        };
-        let mut hyps: Vec<(Matrix3<f64>, bool)> =
-            init::rotation_hypotheses(&a, &va, &b, &vb).into_iter().map(|r| (r, false)).collect();
-        let net_on = self.cfg.network.rotation_hypothesis;
-        if let Some(r) = input.guidance().filter(|_| net_on).and_then(|g| g.object_rotation(model))
-        {
-            hyps.push((r, true));
-        }
-        let mut results: Vec<(State, Report, bool)> = Vec::new();
-        for (r, from_net) in hyps {
-            let mut s = state.clone();
-            s.obj_rot = r;
-            s.obj_trans = cb;
-            if let Some((mut s1, rep)) = self.fit_object(input, object, &s, false, None, 6)? {
-                if let Some(p) = prev {
-                    (s1.obj_rot, s1.obj_trans) =
-                        model.nearest_equivalent(&s1.obj_rot, &s1.obj_trans, &p.obj_rot);
-                }
-                results.push((s1, rep, from_net));
-            }
-        }
-        let Some(lowest) = results.iter().map(|r| r.1.final_cost).min_by(f64::total_cmp) else {
-            return Ok(None);
-        };
-        if let Some(p) = prev {
-            let tie = (1.0 + self.cfg.init.near_tie) * lowest;
-            let angle = |s: &State| behave_geom::rotation::angle_between(&s.obj_rot, &p.obj_rot);
-            return Ok(results
-                .into_iter()
-                .filter(|r| r.1.final_cost <= tie)
-                .min_by(|x, y| angle(&x.0).total_cmp(&angle(&y.0))));
-        }
-        // Symmetric objects give near-equal costs to several rotations; the network's answer
-        // breaks the tie when it is within the tolerance of the best.
-        let tol = 1.0 + self.cfg.network.rotation_tolerance;
-        let net = results.iter().position(|r| r.2 && r.1.final_cost <= tol * lowest);
-        let best = results.iter().position(|r| r.1.final_cost == lowest);
-        Ok(net.or(best).map(|i| results.swap_remove(i)))
-    }
-
     /// Cold body initialisation: global pose from triangulated torso keypoints (else upright at
     /// the person cloud's centroid), then IK on the triangulated keypoints. With
     /// `init.body_hypotheses` several global orientations are tried (see
@@ -342,7 +285,10 @@ impl<'a> Fitter<'a> {
     ) -> Result<State> {
         let zero = State::zeros(&self.model.layout());
         let kp_defs = self.model.keypoints();
-        let tri = init::triangulate(&input.views, kp_defs.len(), self.cfg.init.min_keypoint_conf);
+        let min_conf = self.cfg.init.min_keypoint_conf;
+        let mut tri = init::triangulate(&input.views, kp_defs.len(), min_conf);
+        // Keypoints seen by one camera only (a 1-camera rig) are lifted onto the person cloud.
+        init::lift_single_view(&input.views, &mut tri, person, min_conf);
         status.keypoints_3d = tri.iter().flatten().count();
         let centroid = if person.is_empty() {
             Vector3::new(0.0, 0.0, 2.2)
@@ -440,7 +386,7 @@ impl<'a> Fitter<'a> {
         let iters = self.cfg.solver.max_iters;
         let obj = match &prev {
             Some(p) => self.fit_object(input, &object, &state, true, Some(p), iters)?,
-            None => match self.init_object(input, &object, &state, None)? {
+            None => match self.init_object(input, &object, &state, person.len() >= MIN_POINTS, None)? {
                 Some((s, r, from_net)) => {
                     if from_net {
                         status.flags.push("network_rotation".into());
@@ -526,8 +472,8 @@ impl<'a> Fitter<'a> {
             }
         }
         if object_bad {
-            if let Some((s, _, _)) = self.init_object(input, &object, &state, Some(&prev))? {
-                let occ = fit.body_report.is_some();
+            let occ = fit.body_report.is_some();
+            if let Some((s, _, _)) = self.init_object(input, &object, &state, occ, Some(&prev))? {
                 if let Some((s, r)) =
                     self.fit_object(input, &object, &s, occ, Some(&prev), iters)?
                 {

@@ -24,7 +24,7 @@ use std::sync::Arc;
 
 use behave_geom::TriMesh;
 use behave_geom::spatial::MeshIndex;
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{FitError, Result};
 use crate::geometry::{ObjectShape, stride_indices, to_f32};
@@ -152,8 +152,8 @@ pub struct Guidance {
     pub human: Vec<HumanPoint>,
     /// Predicted object distance on a grid around the object (None without object points).
     pub object_grid: Option<Arc<DistanceGrid>>,
-    /// Mean predicted object axes (rows, row-major), None when no query point was predicted
-    /// near the object.
+    /// Mean predicted object axes (rows, row-major; each row over the points where it is
+    /// finite, NaN where it never is), None when no query point was predicted near the object.
     pub object_axes: Option<[f64; 9]>,
     /// Contact candidates.
     pub contacts: Vec<ContactPoint>,
@@ -162,14 +162,66 @@ pub struct Guidance {
 }
 
 impl Guidance {
-    /// The object rotation the predicted axes imply for `template` (BEHAVE's
-    /// `(AᵀA)⁻¹AᵀB` + SO(3) projection, `behave_net::targets::rotation_from_axes`).
-    pub fn object_rotation(&self, template: &ObjectShape) -> Option<Matrix3<f64>> {
+    /// The object rotation the predicted axes imply for `template`, using only what the
+    /// template's symmetry group ([`ObjectShape::symmetry`]) leaves defined. `near` is the
+    /// rotation to stay close to (the previous frame's, while tracking; None on a first frame).
+    ///
+    /// - No continuous symmetry: BEHAVE's `(AᵀA)⁻¹AᵀB` + SO(3) projection
+    ///   (`behave_net::targets::rotation_from_axes`) of all three rows (a discrete group's
+    ///   ambiguity is resolved by the caller, towards `near`). None when a row is not finite.
+    /// - A continuous axis `u` (template frame): only the predicted row of the canonical axis
+    ///   along `u` is defined, the world direction `w` of the axis. The hypothesis is the
+    ///   rotation nearest `near` (else nearest the full projection, else the identity) that maps
+    ///   `u` onto `w`: the reference composed with the smallest turn taking its image of `u` to
+    ///   `w`. With a flip in the group (`axis + flip`) `w` and `−w` are equivalent and the one
+    ///   nearer the reference's image of `u` is taken. None when that row is not finite.
+    /// - Full rotational symmetry (a ball): the axes say nothing; None.
+    pub fn object_rotation(
+        &self,
+        template: &ObjectShape,
+        near: Option<&Matrix3<f64>>,
+    ) -> Option<Matrix3<f64>> {
+        use behave_geom::symmetry::Continuous;
         let axes = self.object_axes?;
         let canonical = behave_net::targets::canonical_axes(&to_f32(&template.vertices));
-        let b: [f32; 9] = std::array::from_fn(|k| axes[k] as f32);
-        let r = behave_net::targets::rotation_from_axes(&canonical, &b);
-        r.iter().all(|x| x.is_finite()).then_some(r)
+        let full = || {
+            let b: [f32; 9] = std::array::from_fn(|k| axes[k] as f32);
+            let r = behave_net::targets::rotation_from_axes(&canonical, &b);
+            (axes.iter().all(|x| x.is_finite()) && r.iter().all(|x| x.is_finite())).then_some(r)
+        };
+        match template.symmetry.continuous {
+            Continuous::None => full(),
+            Continuous::Full => None,
+            Continuous::Axis { axis } => {
+                let u = Vector3::from(axis).normalize();
+                // The canonical row along the symmetry axis, and its sign relative to u.
+                let row = (0..3).max_by(|&i, &j| {
+                    let d = |k: usize| canonical.row(k).transpose().dot(&u).abs();
+                    d(i).total_cmp(&d(j))
+                })?;
+                let sign = canonical.row(row).transpose().dot(&u).signum();
+                let pred = Vector3::new(axes[3 * row], axes[3 * row + 1], axes[3 * row + 2]);
+                if !pred.iter().all(|x| x.is_finite()) || pred.norm() < 1e-9 {
+                    return None;
+                }
+                let reference = near.copied().or_else(full).unwrap_or_else(Matrix3::identity);
+                let from = reference * u;
+                let mut to = pred.normalize() * sign;
+                if template.symmetry.rotations.len() > 1 && to.dot(&from) < 0.0 {
+                    to = -to;
+                }
+                let turn = nalgebra::Rotation3::rotation_between(&from, &to)
+                    .map(|r| r.into_inner())
+                    .unwrap_or_else(|| {
+                        // Antiparallel: half a turn about any axis perpendicular to `from`.
+                        let p = from.cross(&Vector3::x());
+                        let p = if p.norm() > 1e-6 { p } else { from.cross(&Vector3::y()) };
+                        behave_geom::rotation::exp(&(p.normalize() * std::f64::consts::PI))
+                    });
+                let r = turn * reference;
+                r.iter().all(|x| x.is_finite()).then_some(r)
+            }
+        }
     }
 }
 
@@ -317,16 +369,27 @@ fn assemble(
         }
         None => None,
     };
+    // Rows are averaged separately over the points where they are finite: for an object with
+    // a continuous symmetry only the axis row is defined, and a network may leave the others
+    // undefined (NaN).
     let mut sum = [0.0f64; 9];
-    let mut count = 0usize;
-    for i in 0..n {
-        let on = cfg.rotation_hypothesis && cfg.axes_max_dist > 0.0;
-        if on && a.dist_object[i] < cfg.axes_max_dist && a.axes[i].iter().all(|x| x.is_finite()) {
-            (0..9).for_each(|k| sum[k] += a.axes[i][k]);
-            count += 1;
+    let mut count = [0usize; 3];
+    let on = cfg.rotation_hypothesis && cfg.axes_max_dist > 0.0;
+    for i in (0..n).filter(|&i| on && a.dist_object[i] < cfg.axes_max_dist) {
+        for row in 0..3 {
+            let r = &a.axes[i][3 * row..3 * row + 3];
+            if r.iter().all(|x| x.is_finite()) {
+                (0..3).for_each(|k| sum[3 * row + k] += r[k]);
+                count[row] += 1;
+            }
         }
     }
-    let object_axes = (count > 0).then(|| sum.map(|s| s / count as f64));
+    let object_axes = (count.iter().any(|&c| c > 0)).then(|| {
+        std::array::from_fn(|k| match count[k / 3] {
+            0 => f64::NAN,
+            c => sum[k] / c as f64,
+        })
+    });
     let contacts = (0..n)
         .filter(|&i| {
             finite(i) && a.dist_human[i] < cfg.contact_dist && a.dist_object[i] < cfg.contact_dist

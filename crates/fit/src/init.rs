@@ -85,6 +85,66 @@ pub fn triangulate(views: &[View], count: usize, min_conf: f64) -> Vec<Triangula
         .collect()
 }
 
+/// Depth (metres) of a keypoint behind the visible surface it was lifted onto by
+/// [`lift_single_view`]: BODY_25 keypoints are joints, a few centimetres inside the body.
+pub const LIFT_DEPTH: f64 = 0.04;
+
+/// Largest distance (metres) of a person point from a keypoint's viewing ray for it to count as
+/// the surface that keypoint was seen on ([`lift_single_view`]).
+pub const LIFT_RAY_RADIUS: f64 = 0.025;
+
+/// Lifts the keypoints that [`triangulate`] could not place (seen in one view only: a 1-camera
+/// rig, or a keypoint the other cameras missed) onto the person cloud: along the keypoint's
+/// viewing ray from its most confident view, the front surface (the 10th percentile of the
+/// depths along the ray of the person points within [`LIFT_RAY_RADIUS`] of it, at least 3
+/// points) plus [`LIFT_DEPTH`]. Each lifted keypoint keeps half its detection confidence, since
+/// its depth is only as good as the surface guess (a keypoint hidden behind the body's own near
+/// side lands on that side). Keypoints already triangulated are left as they are. Returns how
+/// many were lifted.
+pub fn lift_single_view(
+    views: &[View],
+    tri: &mut [Triangulated],
+    person: &[[f64; 3]],
+    min_conf: f64,
+) -> usize {
+    let mut lifted = 0;
+    for (k, slot) in tri.iter_mut().enumerate() {
+        if slot.is_some() {
+            continue;
+        }
+        let best = views
+            .iter()
+            .filter_map(|v| {
+                let d = v.keypoints.get(k)?;
+                (d[2] >= min_conf && d.iter().all(|x| x.is_finite())).then_some((v, *d))
+            })
+            .max_by(|a, b| a.1[2].total_cmp(&b.1[2]));
+        let Some((view, det)) = best else { continue };
+        let Some(ray) = view.camera.intrinsics.pixel_ray([det[0], det[1]]) else { continue };
+        let c = view.camera.centre();
+        let dir = (view.camera.cam_to_world.r * Vector3::new(ray[0], ray[1], 1.0)).normalize();
+        let mut along: Vec<f64> = person
+            .iter()
+            .filter_map(|p| {
+                let q = Vector3::from(*p) - c;
+                let t = q.dot(&dir);
+                (t > 0.0 && (q - dir * t).norm() < LIFT_RAY_RADIUS).then_some(t)
+            })
+            .collect();
+        if along.len() < 3 {
+            continue;
+        }
+        along.sort_by(f64::total_cmp);
+        let front = along[along.len() / 10];
+        let x = c + dir * (front + LIFT_DEPTH);
+        if x.iter().all(|v| v.is_finite()) {
+            *slot = Some((x.into(), 0.5 * det[2]));
+            lifted += 1;
+        }
+    }
+    lifted
+}
+
 /// The rotation BEHAVE's fitter starts from (`pose[0] = π` about x): the model's +Y (up) maps to
 /// the camera's −Y (the Kinect's y points down) and the body faces the k1 camera.
 pub fn upright_rotation() -> Matrix3<f64> {
@@ -205,10 +265,67 @@ pub fn principal_axes(points: &[[f64; 3]]) -> Option<(Vector3<f64>, Matrix3<f64>
     Some((c, axes, var))
 }
 
+/// Share of the closest-point pairs an [`icp`] iteration keeps (the nearest ones).
+pub const ICP_KEEP: f64 = 0.8;
+
+/// Trimmed point-to-point ICP of a scan (world metres) onto a template (`index` over the
+/// centred template mesh), from the pose `(r, t)` (world ← template: `x ↦ r x + t`): each of
+/// `iters` iterations maps the scan into the template frame, takes each point's closest
+/// template surface point, keeps the nearest [`ICP_KEEP`] of the pairs and replaces the pose by
+/// their rigid Procrustes fit. A cold start's hypotheses are placed at the scan's centroid,
+/// which for a partly seen object (a chair whose seat is under a sitting person) is far from
+/// where the template's centre belongs; the robust energies (Geman–McClure, σ = 5 cm) barely
+/// pull across such an offset, plain closest points do. Stops early (returning the last pose)
+/// when fewer than 10 pairs remain or a fit is degenerate.
+pub fn icp(
+    index: &behave_geom::spatial::MeshIndex,
+    scan: &[[f64; 3]],
+    r: &Matrix3<f64>,
+    t: &Vector3<f64>,
+    iters: usize,
+) -> (Matrix3<f64>, Vector3<f64>) {
+    let (mut r, mut t) = (*r, *t);
+    for _ in 0..iters {
+        let local: Vec<[f32; 3]> = scan
+            .iter()
+            .map(|p| {
+                let q = r.transpose() * (Vector3::from(*p) - t);
+                [q.x as f32, q.y as f32, q.z as f32]
+            })
+            .collect();
+        let hits = index.closest_many(&local);
+        let mut d: Vec<f32> = hits.iter().map(|h| h.distance).filter(|d| d.is_finite()).collect();
+        if d.len() < 10 {
+            break;
+        }
+        d.sort_by(f32::total_cmp);
+        let cut = d[((ICP_KEEP * d.len() as f64) as usize).min(d.len() - 1)];
+        let (mut src, mut dst) = (Vec::new(), Vec::new());
+        for (h, p) in hits.iter().zip(scan) {
+            if h.distance.is_finite() && h.distance <= cut {
+                src.push(h.point.map(|x| x as f64));
+                dst.push(*p);
+            }
+        }
+        if src.len() < 10 {
+            break;
+        }
+        match Rigid::fit(&src, &dst) {
+            Ok(f) if f.r.iter().chain(f.t.iter()).all(|x| x.is_finite()) => (r, t) = (f.r, f.t),
+            _ => break,
+        }
+    }
+    (r, t)
+}
+
 /// Object rotation hypotheses mapping the template's principal axes `a` onto the scan's `b`:
-/// `R = B S P Aᵀ` for the 4 sign patterns `S` that make `R` proper, and for every permutation
-/// `P` of axes whose variances are within 30% of each other in either set (near-symmetric
-/// objects, or partial views where the order of the axes is unreliable). Deduplicated.
+/// `R = B S P Aᵀ` for the 4 sign patterns `S` that make `R` proper and every permutation `P`
+/// of the axes: the 24 rotations that map the template's principal frame onto the scan's.
+/// Ordered: first the permutations whose moved axes have variances within 30% of each other in
+/// either set (near-symmetric objects), then the rest, since the principal axes of a partial
+/// view need not be ordered like the template's (a toolbox seen from above with its handle in
+/// a hand: the scan's second and third axes swap, and the true rotation is outside the
+/// variance-consistent set). Deduplicated.
 pub fn rotation_hypotheses(
     a: &Matrix3<f64>,
     var_a: &Vector3<f64>,
@@ -220,13 +337,13 @@ pub fn rotation_hypotheses(
         x.max(y) / x.min(y) < 1.3
     };
     let perms: [[usize; 3]; 6] = [[0, 1, 2], [1, 0, 2], [0, 2, 1], [2, 1, 0], [1, 2, 0], [2, 0, 1]];
+    // Variance-consistent permutations (every moved axis close in variance to where it goes)
+    // first, then the others.
+    let consistent =
+        |p: &[usize; 3]| (0..3).all(|i| p[i] == i || close(var_a, i, p[i]) || close(var_b, i, p[i]));
+    let ordered = perms.iter().filter(|p| consistent(p)).chain(perms.iter().filter(|p| !consistent(p)));
     let mut out: Vec<Matrix3<f64>> = Vec::new();
-    for p in perms {
-        // A permutation is allowed when every moved axis is close in variance to where it goes.
-        let ok = (0..3).all(|i| p[i] == i || close(var_a, i, p[i]) || close(var_b, i, p[i]));
-        if !ok {
-            continue;
-        }
+    for p in ordered {
         let pa = Matrix3::from_columns(&[a.column(p[0]), a.column(p[1]), a.column(p[2])]);
         for s in [[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]] {
             let sm = Matrix3::from_diagonal(&Vector3::new(s[0], s[1], 1.0));
@@ -282,8 +399,39 @@ mod tests {
         let (_, a, va) = principal_axes(&pts).unwrap();
         let (_, b, vb) = principal_axes(&moved).unwrap();
         let h = rotation_hypotheses(&a, &va, &b, &vb);
-        assert!(h.len() >= 4);
+        assert_eq!(h.len(), 24, "every signed permutation of the principal axes");
         assert!(h.iter().any(|q| (q - r).norm() < 1e-6), "true rotation not among hypotheses");
         assert!(h.iter().all(|q| (q.determinant() - 1.0).abs() < 1e-9));
+    }
+
+    #[test]
+    fn single_view_keypoints_are_lifted_onto_the_person_surface() {
+        // One camera at the origin looking down +z; the person's visible surface is the plane
+        // z = 2.5 (a 1 cm grid); the joint sits LIFT_DEPTH behind it.
+        let k = Intrinsics::pinhole(640, 480, 500.0, 500.0, 320.0, 240.0);
+        let cam = Camera::new(k, Rigid::identity());
+        let surface: Vec<[f64; 3]> = (0..80)
+            .flat_map(|i| (0..80).map(move |j| [-0.4 + 0.01 * i as f64, -0.4 + 0.01 * j as f64, 2.5]))
+            .collect();
+        let joint = Vector3::new(0.1, -0.2, 2.5 + LIFT_DEPTH);
+        let uv = cam.project_world(&joint).unwrap();
+        let far = cam.project_world(&Vector3::new(2.0, 2.0, 2.5)).unwrap();
+        let kps = vec![[uv[0], uv[1], 0.8], [far[0], far[1], 0.9], [uv[0], uv[1], 0.1]];
+        let views = vec![View { camera: cam, keypoints: kps }];
+        let mut tri = triangulate(&views, 3, 0.3);
+        assert!(tri.iter().all(|t| t.is_none()), "one view cannot triangulate");
+        let done = [([9.0, 9.0, 9.0], 0.7)];
+        tri.push(Some(done[0]));
+        let n = lift_single_view(&views, &mut tri, &surface, 0.3);
+        assert_eq!(n, 1, "only the confident keypoint over the surface is lifted");
+        let (p, c) = tri[0].unwrap();
+        // The ray through the joint meets the plane a little before it; along the ray the
+        // lifted point is within the grid spacing of the joint.
+        let err = (Vector3::from(p) - joint).norm();
+        assert!(err < 0.01, "lifted {p:?}, joint {joint:?}: {err:.4} m");
+        assert!((c - 0.4).abs() < 1e-12, "confidence halved");
+        assert!(tri[1].is_none(), "no person points on that ray");
+        assert!(tri[2].is_none(), "below the confidence threshold");
+        assert_eq!(tri[3], Some(done[0]), "a triangulated keypoint is kept");
     }
 }

@@ -209,7 +209,7 @@ fn exact_fields_recover_a_perturbed_body_and_object() {
         g.queries
     );
     // The predicted axes give the true rotation of an asymmetric object.
-    let r = g.object_rotation(&obj).unwrap();
+    let r = g.object_rotation(&obj, None).unwrap();
     assert!(
         (r - truth.obj_rot).norm() < 1e-3,
         "rotation from axes off by {}",
@@ -278,6 +278,59 @@ fn fitter_uses_the_network_rotation_hypothesis_and_reports_it() {
     let terms: Vec<&str> =
         fit.object_report.as_ref().unwrap().terms.iter().map(|t| t.name.as_str()).collect();
     assert!(terms.contains(&"network_object"), "{terms:?}");
+}
+
+/// For an object with a continuous symmetry only the axis row of the predicted orientation is
+/// defined: the hypothesis maps the template's axis onto the predicted one whatever the other
+/// rows hold (NaN or garbage), and among those rotations it is the one nearest the previous pose.
+#[test]
+fn network_rotation_of_an_axis_symmetric_object_uses_only_the_axis_row() {
+    use behave_geom::symmetry::Continuous;
+    let obj = object("trashbin");
+    let Continuous::Axis { axis } = obj.symmetry.continuous else {
+        panic!("trashbin: {}", obj.symmetry.describe())
+    };
+    let u = Vector3::from(axis).normalize();
+    let truth = rotation::exp(&Vector3::new(0.3, 1.1, -0.4));
+    let canonical = behave_net::targets::canonical_axes(&to_f32(&obj.vertices));
+    let posed = behave_net::targets::posed_axes(&canonical, &truth);
+    let row = (0..3)
+        .max_by(|&i, &j| {
+            let d = |k: usize| canonical.row(k).transpose().dot(&u).abs();
+            d(i).total_cmp(&d(j))
+        })
+        .unwrap();
+    let flip = obj.symmetry.rotations.len() > 1;
+    let lands = |r: &nalgebra::Matrix3<f64>| {
+        let (a, b) = (r * u, truth * u);
+        if flip { (a - b).norm().min((a + b).norm()) } else { (a - b).norm() }
+    };
+    for garbage in [f64::NAN, 0.7] {
+        let mut axes = [garbage; 9];
+        (0..3).for_each(|k| axes[3 * row + k] = posed[3 * row + k] as f64);
+        let g = Guidance { object_axes: Some(axes), ..Default::default() };
+        // A first frame: the axis lands on the truth's.
+        let r = g.object_rotation(&obj, None).unwrap();
+        assert!(lands(&r) < 1e-4, "axis off by {} (other rows {garbage})", lands(&r));
+        assert!((r.determinant() - 1.0).abs() < 1e-9);
+        // While tracking: of all rotations that place the bin like the truth (truth · A(θ)),
+        // the hypothesis is the one nearest the previous pose (brute force over θ).
+        let prev = rotation::exp(&Vector3::new(0.1, 1.6, -0.1));
+        let r = g.object_rotation(&obj, Some(&prev)).unwrap();
+        assert!(lands(&r) < 1e-4, "axis off by {} with a previous pose", lands(&r));
+        let got = rotation::angle_between(&r, &prev);
+        let best = (0..3600)
+            .map(|k| {
+                let th = k as f64 * std::f64::consts::TAU / 3600.0;
+                rotation::angle_between(&(truth * rotation::exp(&(u * th))), &prev)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(got <= best + 1e-3, "{got} rad from the previous pose, nearest equivalent {best}");
+        assert!(got < rotation::angle_between(&truth, &prev), "not nearer than the truth's pick");
+    }
+    // A ball: the axes say nothing.
+    let g = Guidance { object_axes: Some(posed.map(|x| x as f64)), ..Default::default() };
+    assert!(g.object_rotation(&object("yogaball"), None).is_none());
 }
 
 #[test]
