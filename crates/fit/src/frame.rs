@@ -386,15 +386,17 @@ impl<'a> Fitter<'a> {
         let iters = self.cfg.solver.max_iters;
         let obj = match &prev {
             Some(p) => self.fit_object(input, &object, &state, true, Some(p), iters)?,
-            None => match self.init_object(input, &object, &state, person.len() >= MIN_POINTS, None)? {
-                Some((s, r, from_net)) => {
-                    if from_net {
-                        status.flags.push("network_rotation".into());
+            None => {
+                match self.init_object(input, &object, &state, person.len() >= MIN_POINTS, None)? {
+                    Some((s, r, from_net)) => {
+                        if from_net {
+                            status.flags.push("network_rotation".into());
+                        }
+                        Some((s, r))
                     }
-                    Some((s, r))
+                    None => None,
                 }
-                None => None,
-            },
+            }
         };
         let mut object_report = None;
         if let Some((s, r)) = obj {

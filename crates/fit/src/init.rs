@@ -339,9 +339,11 @@ pub fn rotation_hypotheses(
     let perms: [[usize; 3]; 6] = [[0, 1, 2], [1, 0, 2], [0, 2, 1], [2, 1, 0], [1, 2, 0], [2, 0, 1]];
     // Variance-consistent permutations (every moved axis close in variance to where it goes)
     // first, then the others.
-    let consistent =
-        |p: &[usize; 3]| (0..3).all(|i| p[i] == i || close(var_a, i, p[i]) || close(var_b, i, p[i]));
-    let ordered = perms.iter().filter(|p| consistent(p)).chain(perms.iter().filter(|p| !consistent(p)));
+    let consistent = |p: &[usize; 3]| {
+        (0..3).all(|i| p[i] == i || close(var_a, i, p[i]) || close(var_b, i, p[i]))
+    };
+    let ordered =
+        perms.iter().filter(|p| consistent(p)).chain(perms.iter().filter(|p| !consistent(p)));
     let mut out: Vec<Matrix3<f64>> = Vec::new();
     for p in ordered {
         let pa = Matrix3::from_columns(&[a.column(p[0]), a.column(p[1]), a.column(p[2])]);
@@ -411,7 +413,9 @@ mod tests {
         let k = Intrinsics::pinhole(640, 480, 500.0, 500.0, 320.0, 240.0);
         let cam = Camera::new(k, Rigid::identity());
         let surface: Vec<[f64; 3]> = (0..80)
-            .flat_map(|i| (0..80).map(move |j| [-0.4 + 0.01 * i as f64, -0.4 + 0.01 * j as f64, 2.5]))
+            .flat_map(|i| {
+                (0..80).map(move |j| [-0.4 + 0.01 * i as f64, -0.4 + 0.01 * j as f64, 2.5])
+            })
             .collect();
         let joint = Vector3::new(0.1, -0.2, 2.5 + LIFT_DEPTH);
         let uv = cam.project_world(&joint).unwrap();

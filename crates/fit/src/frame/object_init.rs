@@ -3,7 +3,7 @@
 
 use nalgebra::Matrix3;
 
-use super::{FrameInput, Fitter};
+use super::{Fitter, FrameInput};
 use crate::error::{FitError, Result};
 use crate::geometry::to_f32;
 use crate::init;
@@ -64,7 +64,8 @@ impl<'a> Fitter<'a> {
         for (r, from_net) in hyps {
             let mut s = state.clone();
             (s.obj_rot, s.obj_trans) = init::icp(&index, object, &r, &cb, ICP_ITERS);
-            if let Some((s1, rep)) = self.fit_object(input, object, &s, body_occludes, None, COARSE_ITERS)?
+            if let Some((s1, rep)) =
+                self.fit_object(input, object, &s, body_occludes, None, COARSE_ITERS)?
             {
                 coarse.push((s1, rep, from_net));
             }
