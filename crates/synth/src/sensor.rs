@@ -12,7 +12,8 @@
 //!   dropouts of 0.3 % of the pixels;
 //! - flying pixels: at depth edges (a 4-neighbour more than 5 cm away), 50 % of the pixels take
 //!   a depth between the two surfaces;
-//! - mask boundary errors: each mask is dilated or eroded by 1–3 px (random per camera);
+//! - mask boundary errors: each mask is dilated or eroded by 1–2 px (random per camera; 1–3 px
+//!   at `real`);
 //! - mask container ([`SensorOptions::jpeg_masks`]): by default the person and occluded-object
 //!   masks are written as BEHAVE releases them, `k{k}.person_mask.jpg` and
 //!   `k{k}.obj_rend_mask.jpg`, whose JPEG compression blurs the 0/255 edges (readers threshold at
@@ -94,7 +95,7 @@ impl SensorOptions {
             dropouts: 1.0,
             flying_pixels: 1.0,
             dark_missing: 0.3,
-            mask_errors: 1.0,
+            mask_errors: 0.5,
             mask_confusion: 0.5,
             mask_thin: 0.5,
             jpeg_masks: true,
@@ -114,9 +115,9 @@ impl SensorOptions {
             dropouts: 3.0,
             flying_pixels: 2.0,
             dark_missing: 0.8,
-            mask_errors: 2.0,
-            mask_confusion: 2.0,
-            mask_thin: 1.5,
+            mask_errors: 1.0,
+            mask_confusion: 1.0,
+            mask_thin: 1.0,
             jpeg_masks: true,
             keypoint_sigma: 5.0,
             keypoint_miss: 0.08,

@@ -36,6 +36,16 @@ pub struct ObjectInfo {
     pub big: bool,
     /// A ball (basketball, yoga ball): a sphere of diameter `height` that rolls on the floor.
     pub ball: bool,
+    /// A rolled mat (yoga mat): a cylinder of diameter `height` lying along x that rolls on
+    /// the floor about its axis before it is picked up.
+    pub mat: bool,
+    /// A box the person turns over in the hands when lifting it (the small and medium boxes):
+    /// gripped at the middle of its sides and half-turned about the line between the hands
+    /// (see [`super::turn::turned_over`]).
+    pub flips: bool,
+    /// Amplitude of a one-hand carry's swing on its handle, degrees ([`super::turn::SWING`];
+    /// more for the toolbox, whose load hangs well below its handle).
+    pub swing: f64,
 }
 
 impl ObjectInfo {
@@ -57,6 +67,8 @@ impl ObjectInfo {
             "trashbin" => 0.93,
             "plasticcontainer" => 0.8,
             "yogaball" | "basketball" | "keyboard" | "yogamat" | "toolbox" => 0.5,
+            // Turned over in the hands: about the middle, so the half turn keeps its volume.
+            "boxsmall" | "boxtiny" | "boxmedium" => 0.5,
             _ => 0.6,
         };
         let up = -Vector3::y();
@@ -91,6 +103,9 @@ impl ObjectInfo {
             seat_z,
             big,
             ball: matches!(name, "basketball" | "yogaball"),
+            mat: name == "yogamat",
+            flips: matches!(name, "boxsmall" | "boxtiny" | "boxmedium"),
+            swing: if name == "toolbox" { super::turn::TOOLBOX_SWING } else { super::turn::SWING },
         }
     }
 
@@ -113,6 +128,9 @@ impl ObjectInfo {
             seat_z: 0.5 * (lo.z + hi.z),
             big: false,
             ball,
+            mat: false,
+            flips: false,
+            swing: super::turn::SWING,
         }
     }
 }

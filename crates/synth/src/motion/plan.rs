@@ -5,6 +5,7 @@
 
 use super::info::{BIN, BodyDims};
 use super::script::{self, Behaviour, Contact, Effector, Plan};
+use super::turn;
 use super::{Ctx, PALM_GAP};
 use crate::error::Result;
 use crate::skeleton::{Posture, j};
@@ -249,9 +250,19 @@ impl Ctx<'_> {
                     _ => (0.85, 0.04),
                 };
                 let pref = pref * -self.dims.shoulder[0].y / 1.44;
+                // A box turned over in the hands is held by the middle of its sides, farther
+                // out by what its corners sweep nearer the body (see `turn::turned_over`).
+                let flips = turn::turns_over(&o, self.beh);
+                let gap = if flips { gap + turn::flip_clearance(&o) } else { gap };
                 // Thin objects are hugged by their middle, or (where the person cannot lift it
                 // so) near their near side like any other.
-                let middle: &[bool] = if hug && o.depth <= 0.3 { &[true, false] } else { &[false] };
+                let middle: &[bool] = if flips {
+                    &[true]
+                } else if hug && o.depth <= 0.3 {
+                    &[true, false]
+                } else {
+                    &[false]
+                };
                 let mut first = None;
                 for &m in middle {
                     let contacts = self.side_grips(&r, m);

@@ -349,8 +349,11 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
             // solver bends down to `reach_bend` as needed to keep it within the arms' reach).
             let (v, h) = (ramp(l, 0.0, 0.8), ramp(l, 0.3, 1.0));
             let (a, b) = (&plan.rest.t, &plan.hold.t);
-            // (Farther for a hug: the object ends against the chest, which bends toward it.)
-            let away = if hug { 0.10 } else { 0.06 } * (std::f64::consts::PI * l).sin();
+            // (Farther for a hug: the object ends against the chest, which bends toward it;
+            // only once it is off the floor, so nothing skids.)
+            let away = if hug { 0.10 } else { 0.06 }
+                * (std::f64::consts::PI * l).sin()
+                * ramp(l, 0.0, 0.25);
             let mut c = Vector3::new(
                 a.x + (b.x - a.x) * h,
                 a.y + (b.y - a.y) * v,
@@ -364,6 +367,11 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
                 // A ball rolls in to where it is picked up before the hands come near it.
                 let d = Vector3::new(0.3 * plan.turn, 0.0, -1.0) * turn::ROLL_IN;
                 pose = turn::rolled(&pose, o, &(d * (1.0 - ramp(s, 0.0, 0.10))));
+            } else if o.mat && !start_lifted {
+                // A rolled mat rolls in across its axis (seeded side) likewise.
+                let across = (plan.hold.r * Vector3::x()).cross(&Vector3::y()).normalize();
+                let d = across * plan.turn * turn::MAT_ROLL;
+                pose = turn::rolled(&pose, o, &(d * (1.0 - ramp(s, 0.0, 0.10))));
             }
             // Turned once it is up (see `turn`).
             // (Large furniture once it is half up, a table's legs near the thighs; a hugged
@@ -375,13 +383,19 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
             };
             let sign = plan.turn;
             pose = match (&plan.contacts[..], beh) {
-                ([h], Behaviour::OneHand) => turn::swung(&pose, &h.point, f, t, sign),
+                ([h], Behaviour::OneHand) => turn::swung(&pose, &h.point, o.swing, f, t, sign),
                 ([a, b, ..], _) if start_lifted => {
                     turn::held(&pose, &a.point, &b.point, t, if play { 2.0 } else { 3.0 }, sign)
                 }
                 ([a, b, ..], _) => {
                     let how = turn::Carry::of(o, hug);
-                    turn::carried(&pose, (&a.point, &b.point), f, t, sign, how)
+                    let p = turn::carried(&pose, (&a.point, &b.point), f, t, sign, how);
+                    if turn::turns_over(o, beh) {
+                        let [f0, f1] = turn::FLIP_PHASE;
+                        turn::turned_over(&p, (&a.point, &b.point), ramp(s, f0, f1), sign)
+                    } else {
+                        p
+                    }
                 }
                 _ => pose,
             };

@@ -61,6 +61,10 @@ struct Report {
     /// Nearest any hand comes to the object, metres, and whether the action needs the hands.
     min_hand: f32,
     needs_hands: bool,
+    /// Angle between the object's first and last orientations, degrees, and whether the pair
+    /// turns the object over (then at least [`FLIPPED`]: it is put down upside down).
+    end_turn: f64,
+    flips: bool,
 }
 
 impl Report {
@@ -122,6 +126,9 @@ impl Report {
         if self.needs_hands && self.turned.0 < MIN_TURN {
             f.push(format!("{p}: the object turns by only {:.1} deg", self.turned.0));
         }
+        if self.flips && self.end_turn < FLIPPED {
+            f.push(format!("{p}: put down turned by only {:.1} deg, not over", self.end_turn));
+        }
         f
     }
 
@@ -160,6 +167,8 @@ impl Report {
 const MAX_SPIN: f64 = 300.0;
 /// Least rotation from its first orientation of an object the hands handle, degrees.
 const MIN_TURN: f64 = 10.0;
+/// Least angle between the first and the last orientation of a box turned over, degrees.
+const FLIPPED: f64 = 170.0;
 /// How far an object resting on the body (a backpack, carried by straps the bodies do not
 /// model) may stand off it beyond the 1 cm allowed on the floor, metres.
 const BODY_SUPPORT: f64 = 0.01;
@@ -193,6 +202,7 @@ fn measure(obj: &str, action: &str, n: usize, who: Who) -> Report {
         sunk: (f64::MIN, 0),
         min_hand: f32::MAX,
         needs_hands: needs_hands(action),
+        flips: flips(obj, action),
         ..Report::default()
     };
     // The last frame's joints, object box corners and object pose.
@@ -204,7 +214,8 @@ fn measure(obj: &str, action: &str, n: usize, who: Who) -> Report {
         })
         .map(|v: Vector3<f32>| v.cast::<f64>())
         .collect();
-    let ball = matches!(obj, "basketball" | "yogaball");
+    // Balls, and the rolled mat (a cylinder along x through the box's centre), roll.
+    let ball = matches!(obj, "basketball" | "yogaball" | "yogamat");
     let radius = 0.5 * (hi[1] - lo[1]) as f64;
     let ball_centre =
         Vector3::new(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]))
@@ -306,7 +317,16 @@ fn measure(obj: &str, action: &str, n: usize, who: Who) -> Report {
         prev_on_floor = on_floor;
         prev = Some((fk.pos.clone(), box_now, f.object));
     }
+    if let Some(last) = frames.last() {
+        r.end_turn = behave_geom::rotation::angle_between(&first_r, &last.object.r).to_degrees();
+    }
     r
+}
+
+/// Whether BEHAVE's `obj`/`action` turns the box over (the check's own list: the small and
+/// medium boxes, lifted).
+fn flips(obj: &str, action: &str) -> bool {
+    matches!(obj, "boxsmall" | "boxtiny" | "boxmedium") && action == "lift"
 }
 
 /// Every object/action pair: `(object, action)`.
@@ -365,7 +385,8 @@ fn representative_pairs_are_plausible() {
 }
 
 /// The object checks flag what they are for: a fast spin, an unheld object off its support, an
-/// object in the floor, a skidding ball, a handled object that does not turn.
+/// object in the floor, a skidding ball, a handled object that does not turn, a box meant to be
+/// turned over that is put down otherwise.
 #[test]
 fn the_object_checks_fail_where_they_should() {
     let good = || Report {
@@ -385,6 +406,7 @@ fn the_object_checks_fail_where_they_should() {
         (Report { sunk: (0.02, 5), ..good() }, "below the floor"),
         (Report { roll_slip: (0.01, 6), ..good() }, "slipped"),
         (Report { turned: (MIN_TURN - 1.0, 7), ..good() }, "turns by only"),
+        (Report { flips: true, end_turn: 90.0, ..good() }, "not over"),
     ];
     for (r, what) in bad {
         let f = r.failures();

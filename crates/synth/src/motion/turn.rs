@@ -7,7 +7,9 @@
 //!   large furniture pitches its near side up and does not sway, an object held on top turns
 //!   about the vertical, a hugged one rolls sideways against the chest).
 //! - Carried with one hand: swinging on its handle (a pendulum about the body's left–right axis
-//!   through the handle).
+//!   through the handle; the toolbox by [`TOOLBOX_SWING`]).
+//! - Lifted (the small and medium boxes): turned over in the hands, half a turn about the line
+//!   between the hands at the middle of its sides, and put down upside down ([`turned_over`]).
 //! - Played with, typed on (held throughout): turned to and fro about the line between the hands.
 //! - Pushed or pulled on the floor: turning about the vertical as it slides (boxes), tilted back
 //!   onto its near edge and dragged (chairs, a pulled suitcase).
@@ -16,7 +18,9 @@
 //! - Sat on: turned and pushed back a little under the person (chairs, stools, tables); a ball
 //!   rolls back under them.
 //! - Balls roll without slipping: a ball on the floor that moves by `d` turns by `|d| / radius`
-//!   about the horizontal axis `d × y` (y down), so the point touching the floor stays put.
+//!   about the horizontal axis `d × y` (y down), so the point touching the floor stays put. A
+//!   rolled mat (a cylinder lying on the floor) rolls so too, across its axis, before it is
+//!   picked up ([`MAT_ROLL`]).
 //!
 //! All rotations are in the person's frame `L` (y down, facing −z); their direction (left or
 //! right, forward or back) follows the sequence's seeded [`super::script::Plan::turn`].
@@ -32,6 +36,18 @@ pub const CARRY_PITCH: f64 = 18.0;
 pub const CARRY_YAW: f64 = 10.0;
 /// Amplitude of a one-hand carry's swing on its handle, degrees.
 pub const SWING: f64 = 16.0;
+/// Amplitude of the toolbox's swing on its handle, degrees (its load hangs 0.27 m below the
+/// handle, a pendulum that swings further than a suitcase held close to the leg).
+pub const TOOLBOX_SWING: f64 = 28.0;
+/// Turn of a box turned over in the hands as it is lifted, degrees: upside down, and put down
+/// so.
+pub const FLIP: f64 = 180.0;
+/// Fractions of the lift script over which a box is turned over (the object is 70 % up at
+/// the start and again at the end: 1.7 s at the 6 s pace, at most 160°/s).
+pub const FLIP_PHASE: [f64; 2] = [0.36, 0.64];
+/// How far a rolled mat rolls on the floor in to where it is picked up, metres (1.6 rad for
+/// its 7.5 cm radius).
+pub const MAT_ROLL: f64 = 0.12;
 /// Amplitude of the turn of an object held throughout (played with, typed on), degrees.
 pub const HELD_TURN: f64 = 25.0;
 /// Turn of a box pushed or pulled over its whole slide, degrees.
@@ -166,14 +182,49 @@ pub fn held(
     about(pose, &rot(&axis, deg), &mid)
 }
 
-/// A one-hand carry's pose swinging on its handle `handle` (template frame) by [`SWING`] times
-/// the carry's amount `f` about the body's left–right axis, at time `t`.
-pub fn swung(pose: &Rigid, handle: &Vector3<f64>, f: f64, t: f64, sign: f64) -> Rigid {
+/// A one-hand carry's pose swinging on its handle `handle` (template frame) by `amp` degrees
+/// ([`ObjectInfo::swing`]) times the carry's amount `f` about the body's left–right axis, at
+/// time `t` (period 1.4 s).
+pub fn swung(pose: &Rigid, handle: &Vector3<f64>, amp: f64, f: f64, t: f64, sign: f64) -> Rigid {
     if f <= 0.0 {
         return *pose;
     }
-    let deg = sign * SWING * f * (2.0 * std::f64::consts::PI * t / 1.4).sin();
+    let deg = sign * amp * f * (2.0 * std::f64::consts::PI * t / 1.4).sin();
     about(pose, &rot(&Vector3::x(), deg), &pose.apply(handle))
+}
+
+/// Whether behaviour `beh` of object `o` turns it over in the hands: a plain two-hand lift
+/// (no walk, hug or play) of a box that flips ([`ObjectInfo::flips`]).
+pub fn turns_over(o: &ObjectInfo, beh: Behaviour) -> bool {
+    o.flips
+        && matches!(
+            beh,
+            Behaviour::TwoHands { walk, hug: false, play: false, start_lifted: false } if walk == 0.0
+        )
+}
+
+/// `pose` turned over by `phi ∈ [0, 1]` of [`FLIP`] about the line between the grip points
+/// `a`, `b` (template frame), in the direction `sign`. With the grips at the middle of the
+/// sides (half height, middle in z), the half-turned box fills the same box as before: it is
+/// put down upside down on the floor where it was picked up, with its grips where they were.
+pub fn turned_over(
+    pose: &Rigid,
+    (a, b): (&Vector3<f64>, &Vector3<f64>),
+    phi: f64,
+    sign: f64,
+) -> Rigid {
+    if phi <= 0.0 {
+        return *pose;
+    }
+    let mid = pose.apply(&(0.5 * (a + b)));
+    about(pose, &rot(&(pose.r * (a - b)), sign * FLIP * phi), &mid)
+}
+
+/// How much nearer the body than its near face a box turned over about the middle of its sides
+/// comes: the half diagonal of its height × depth section less its half depth, metres (the
+/// extra gap its hold keeps).
+pub fn flip_clearance(o: &ObjectInfo) -> f64 {
+    (0.5 * o.height).hypot(0.5 * o.depth) - 0.5 * o.depth
 }
 
 /// `pose` tilted by `deg` onto its near (+z in `L`) bottom edge, toward the person (the top
@@ -320,6 +371,77 @@ mod tests {
         assert!(far.y < -0.5 * 0.5 * 14f64.to_radians().sin(), "far edge at {}", far.y);
         assert!(hi.z > -0.8 + 0.25);
         let _ = lo;
+    }
+
+    #[test]
+    fn a_box_turned_over_fills_the_same_box_keeps_its_grips_and_sweeps_its_clearance() {
+        let o = ObjectInfo::from_box(
+            Vector3::new(-0.21, -0.30, -0.16),
+            Vector3::new(0.21, 0.0, 0.16),
+            false,
+        );
+        let pose = Rigid { r: rot(&Vector3::y(), 25.0), t: Vector3::new(0.1, -0.7, -0.5) };
+        // Grips at the middle of the sides.
+        let (a, b) = (Vector3::new(0.21, -0.15, 0.0), Vector3::new(-0.21, -0.15, 0.0));
+        for sign in [1.0, -1.0] {
+            let p = turned_over(&pose, (&a, &b), 1.0, sign);
+            assert!((p.apply(&a) - pose.apply(&a)).norm() < 1e-12);
+            assert!((p.apply(&b) - pose.apply(&b)).norm() < 1e-12);
+            let ang = rotation::angle_between(&pose.r, &p.r).to_degrees();
+            assert!((ang - FLIP).abs() < 1e-6, "{ang}");
+            // Upside down: the top's middle is where the bottom's was, in the same box.
+            let (top, bottom) = (Vector3::new(0.0, -0.30, 0.0), Vector3::zeros());
+            assert!((p.apply(&top) - pose.apply(&bottom)).norm() < 1e-12);
+            let (l0, h0) = turned_box(&pose, &o);
+            let (l1, h1) = turned_box(&p, &o);
+            assert!((l0 - l1).norm() < 1e-12 && (h0 - h1).norm() < 1e-12);
+        }
+        // Brute force over the turn: how far the corners come beyond the near face (+z in the
+        // template frame) of the upright box.
+        let id = Rigid::identity();
+        let mut most = f64::MIN;
+        for k in 0..=1000 {
+            let p = turned_over(&id, (&a, &b), k as f64 / 1000.0, 1.0);
+            most = most.max(turned_box(&p, &o).1.z - o.hi.z);
+        }
+        let c = flip_clearance(&o);
+        assert!(most <= c + 1e-12 && most > c - 1e-4, "swept {most}, clearance {c}");
+        assert_eq!(turned_over(&pose, (&a, &b), 0.0, 1.0), pose);
+        // A plain lift of a box that flips turns it over; a carry or a hug does not.
+        let flipping = ObjectInfo { flips: true, ..o.clone() };
+        let lift = Behaviour::TwoHands { walk: 0.0, hug: false, play: false, start_lifted: false };
+        assert!(turns_over(&flipping, lift));
+        assert!(!turns_over(&o, lift));
+        let carry = Behaviour::TwoHands { walk: 0.6, hug: false, play: false, start_lifted: false };
+        let hug = Behaviour::TwoHands { walk: 0.0, hug: true, play: false, start_lifted: false };
+        assert!(!turns_over(&flipping, carry) && !turns_over(&flipping, hug));
+    }
+
+    #[test]
+    fn a_rolled_mat_keeps_the_line_it_touches_the_floor_with() {
+        // A cylinder of radius 7.5 cm along x, rolled across its axis (z).
+        let o = ObjectInfo::from_box(
+            Vector3::new(-0.305, -0.15, -0.075),
+            Vector3::new(0.305, 0.0, 0.075),
+            false,
+        );
+        let pose = Rigid { r: rot(&Vector3::y(), 90.0), t: Vector3::new(0.0, 0.0, -0.6) };
+        let across = (pose.r * Vector3::x()).cross(&Vector3::y()).normalize();
+        let d = across * MAT_ROLL;
+        let p = rolled(&pose, &o, &d);
+        // Turned about its own axis by |d| / r, its axis where it was moved to, on the floor.
+        let ang = rotation::angle_between(&pose.r, &p.r);
+        assert!((ang - MAT_ROLL / 0.075).abs() < 1e-9, "{ang}");
+        let axis = |q: &Rigid| q.r * Vector3::x();
+        assert!(axis(&p).cross(&axis(&pose)).norm() < 1e-12);
+        let (c, _) = ball_centre(&o);
+        assert!((p.apply(&c) - pose.apply(&c) - d).norm() < 1e-12);
+        assert!((p.apply(&c).y + 0.075).abs() < 1e-12, "the axis stays 7.5 cm up");
+        // The material line on the floor does not slip (first order) for a small step.
+        let e = rolled(&pose, &o, &(d * (1.0 + 1e-4)));
+        let floor = p.apply(&c) + Vector3::y() * 0.075;
+        let q = p.inverse().apply(&floor);
+        assert!((e.apply(&q) - floor).norm() < 1e-3 * (d * 1e-4).norm());
     }
 
     #[test]
