@@ -43,6 +43,9 @@ pub struct ObjectInfo {
     /// gripped at the middle of its sides and half-turned about the line between the hands
     /// (see [`super::turn::turned_over`]).
     pub flips: bool,
+    /// An object the person tips over in the hands when lifting it (the stool): on its side
+    /// and back (see [`super::turn::tipped`]).
+    pub tips: bool,
     /// Amplitude of a one-hand carry's swing on its handle, degrees ([`super::turn::SWING`];
     /// more for the toolbox, whose load hangs well below its handle).
     pub swing: f64,
@@ -105,6 +108,7 @@ impl ObjectInfo {
             ball: matches!(name, "basketball" | "yogaball"),
             mat: name == "yogamat",
             flips: matches!(name, "boxsmall" | "boxtiny" | "boxmedium"),
+            tips: name == "stool",
             swing: if name == "toolbox" { super::turn::TOOLBOX_SWING } else { super::turn::SWING },
         }
     }
@@ -130,6 +134,7 @@ impl ObjectInfo {
             ball,
             mat: false,
             flips: false,
+            tips: false,
             swing: super::turn::SWING,
         }
     }

@@ -393,6 +393,9 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
                     if turn::turns_over(o, beh) {
                         let [f0, f1] = turn::FLIP_PHASE;
                         turn::turned_over(&p, (&a.point, &b.point), ramp(s, f0, f1), sign)
+                    } else if turn::tips_over(o, beh) {
+                        let [t0, t1, t2, t3] = turn::TIP_PHASE;
+                        turn::tipped(&p, (&a.point, &b.point), bump(s, t0, t1, t2, t3))
                     } else {
                         p
                     }

@@ -65,6 +65,9 @@ struct Report {
     /// turns the object over (then at least [`FLIPPED`]: it is put down upside down).
     end_turn: f64,
     flips: bool,
+    /// Whether the pair tips the object over in the hands (then `turned` is at least
+    /// [`TIPPED`]).
+    tips: bool,
 }
 
 impl Report {
@@ -129,6 +132,9 @@ impl Report {
         if self.flips && self.end_turn < FLIPPED {
             f.push(format!("{p}: put down turned by only {:.1} deg, not over", self.end_turn));
         }
+        if self.tips && self.turned.0 < TIPPED {
+            f.push(format!("{p}: tipped by only {:.1} deg", self.turned.0));
+        }
         f
     }
 
@@ -169,6 +175,8 @@ const MAX_SPIN: f64 = 300.0;
 const MIN_TURN: f64 = 10.0;
 /// Least angle between the first and the last orientation of a box turned over, degrees.
 const FLIPPED: f64 = 170.0;
+/// Least turn of a stool tipped over in the hands, degrees.
+const TIPPED: f64 = 80.0;
 /// How far an object resting on the body (a backpack, carried by straps the bodies do not
 /// model) may stand off it beyond the 1 cm allowed on the floor, metres.
 const BODY_SUPPORT: f64 = 0.01;
@@ -203,6 +211,7 @@ fn measure(obj: &str, action: &str, n: usize, who: Who) -> Report {
         min_hand: f32::MAX,
         needs_hands: needs_hands(action),
         flips: flips(obj, action),
+        tips: obj == "stool" && action == "lift",
         ..Report::default()
     };
     // The last frame's joints, object box corners and object pose.
@@ -407,6 +416,7 @@ fn the_object_checks_fail_where_they_should() {
         (Report { roll_slip: (0.01, 6), ..good() }, "slipped"),
         (Report { turned: (MIN_TURN - 1.0, 7), ..good() }, "turns by only"),
         (Report { flips: true, end_turn: 90.0, ..good() }, "not over"),
+        (Report { tips: true, end_turn: 90.0, ..good() }, "tipped by only"),
     ];
     for (r, what) in bad {
         let f = r.failures();

@@ -9,7 +9,8 @@
 //! - Carried with one hand: swinging on its handle (a pendulum about the body's left–right axis
 //!   through the handle; the toolbox by [`TOOLBOX_SWING`]).
 //! - Lifted (the small and medium boxes): turned over in the hands, half a turn about the line
-//!   between the hands at the middle of its sides, and put down upside down ([`turned_over`]).
+//!   between the hands at the middle of its sides, and put down upside down ([`turned_over`]);
+//!   the stool is tipped over on its side, its legs pointing away, and back ([`tipped`]).
 //! - Played with, typed on (held throughout): turned to and fro about the line between the hands.
 //! - Pushed or pulled on the floor: turning about the vertical as it slides (boxes), tilted back
 //!   onto its near edge and dragged (chairs, a pulled suitcase).
@@ -45,6 +46,12 @@ pub const FLIP: f64 = 180.0;
 /// Fractions of the lift script over which a box is turned over (the object is 70 % up at
 /// the start and again at the end: 1.7 s at the 6 s pace, at most 160°/s).
 pub const FLIP_PHASE: [f64; 2] = [0.36, 0.64];
+/// Tip of a stool lifted and tipped over in the hands, degrees: on its side, its legs pointing
+/// away from the person, then back upright before it is put down.
+pub const TIP: f64 = 90.0;
+/// Fractions of the lift script over which a stool is tipped over (up over the first two,
+/// back over the last two: 0.84 s each way at the 6 s pace, at most 160°/s).
+pub const TIP_PHASE: [f64; 4] = [0.34, 0.48, 0.52, 0.66];
 /// How far a rolled mat rolls on the floor in to where it is picked up, metres (1.6 rad for
 /// its 7.5 cm radius).
 pub const MAT_ROLL: f64 = 0.12;
@@ -218,6 +225,30 @@ pub fn turned_over(
     }
     let mid = pose.apply(&(0.5 * (a + b)));
     about(pose, &rot(&(pose.r * (a - b)), sign * FLIP * phi), &mid)
+}
+
+/// Whether behaviour `beh` of object `o` tips it over in the hands: a plain two-hand lift of
+/// an object that tips ([`ObjectInfo::tips`]).
+pub fn tips_over(o: &ObjectInfo, beh: Behaviour) -> bool {
+    o.tips
+        && matches!(
+            beh,
+            Behaviour::TwoHands { walk, hug: false, play: false, start_lifted: false } if walk == 0.0
+        )
+}
+
+/// `pose` tipped over by `phi ∈ [0, 1]` of [`TIP`] about the line between the grip points `a`,
+/// `b` (template frame), the way that swings its bottom away from the person (−z in `L`): the
+/// grips at the top, nothing above them comes nearer the body than they are.
+pub fn tipped(pose: &Rigid, (a, b): (&Vector3<f64>, &Vector3<f64>), phi: f64) -> Rigid {
+    if phi <= 0.0 {
+        return *pose;
+    }
+    let axis = pose.r * (a - b);
+    let down = pose.r * Vector3::y();
+    let sign = if (rot(&axis, 90.0) * down).z < 0.0 { 1.0 } else { -1.0 };
+    let mid = pose.apply(&(0.5 * (a + b)));
+    about(pose, &rot(&axis, sign * TIP * phi), &mid)
 }
 
 /// How much nearer the body than its near face a box turned over about the middle of its sides
@@ -415,6 +446,38 @@ mod tests {
         let carry = Behaviour::TwoHands { walk: 0.6, hug: false, play: false, start_lifted: false };
         let hug = Behaviour::TwoHands { walk: 0.0, hug: true, play: false, start_lifted: false };
         assert!(!turns_over(&flipping, carry) && !turns_over(&flipping, hug));
+    }
+
+    #[test]
+    fn a_tipped_stool_keeps_its_grips_and_swings_its_bottom_away() {
+        let o = ObjectInfo::from_box(
+            Vector3::new(-0.2, -0.46, -0.2),
+            Vector3::new(0.2, 0.0, 0.2),
+            false,
+        );
+        // Held in front of the person (who is at +z), grips at the seat's edge near its side.
+        let pose = Rigid { r: rot(&Vector3::y(), 10.0), t: Vector3::new(0.0, -0.4, -0.5) };
+        let (a, b) = (Vector3::new(0.2, -0.437, 0.12), Vector3::new(-0.2, -0.437, 0.12));
+        let p = tipped(&pose, (&a, &b), 1.0);
+        assert!((p.apply(&a) - pose.apply(&a)).norm() < 1e-12);
+        assert!((p.apply(&b) - pose.apply(&b)).norm() < 1e-12);
+        let ang = rotation::angle_between(&pose.r, &p.r).to_degrees();
+        assert!((ang - TIP).abs() < 1e-6, "{ang}");
+        // The bottom's middle went from below the grips to in front of them, away from the
+        // person, at the same height.
+        let (bottom, mid) = (Vector3::new(0.0, 0.0, 0.0), 0.5 * (a + b));
+        let (g, q) = (pose.apply(&mid), p.apply(&bottom));
+        assert!(q.z < g.z - 0.4 && (q.y - g.y).abs() < 0.15, "bottom at {q}, grips at {g}");
+        // Over the whole tip no corner comes nearer the person than the grips' height above
+        // them allows (2.3 cm) beyond the upright box.
+        let mut most = f64::MIN;
+        for k in 0..=100 {
+            let p = tipped(&pose, (&a, &b), k as f64 / 100.0);
+            most = most.max(turned_box(&p, &o).1.z - turned_box(&pose, &o).1.z);
+        }
+        assert!(most < 0.03, "came {most} m nearer");
+        let lift = Behaviour::TwoHands { walk: 0.0, hug: false, play: false, start_lifted: false };
+        assert!(tips_over(&ObjectInfo { tips: true, ..o.clone() }, lift) && !tips_over(&o, lift));
     }
 
     #[test]
