@@ -11,7 +11,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cfg = SynthConfig {
         sequences: 1,
         frames: 3,
-        objects: vec!["chairwood".into()],
+        // A box turned over in the hands: the middle frame shows it on its side.
+        objects: vec!["boxmedium".into()],
+        actions: vec!["lift".into()],
         ..SynthConfig::default()
     };
     behave_synth::generate(&cfg, &dir)?;

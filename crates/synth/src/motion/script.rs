@@ -389,7 +389,11 @@ pub fn key(beh: Behaviour, plan: &Plan, o: &ObjectInfo, s: f64, t: f64) -> Key {
                 }
                 ([a, b, ..], _) => {
                     let how = turn::Carry::of(o, hug);
-                    let p = turn::carried(&pose, (&a.point, &b.point), f, t, sign, how);
+                    // (A tipped object pitches the way it tips.)
+                    let ab = (&a.point, &b.point);
+                    let sign =
+                        if turn::tips_over(o, beh) { turn::tip_sign(&pose, ab) } else { sign };
+                    let p = turn::carried(&pose, ab, f, t, sign, how);
                     if turn::turns_over(o, beh) {
                         let [f0, f1] = turn::FLIP_PHASE;
                         turn::turned_over(&p, (&a.point, &b.point), ramp(s, f0, f1), sign)

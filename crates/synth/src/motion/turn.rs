@@ -244,11 +244,16 @@ pub fn tipped(pose: &Rigid, (a, b): (&Vector3<f64>, &Vector3<f64>), phi: f64) ->
     if phi <= 0.0 {
         return *pose;
     }
-    let axis = pose.r * (a - b);
-    let down = pose.r * Vector3::y();
-    let sign = if (rot(&axis, 90.0) * down).z < 0.0 { 1.0 } else { -1.0 };
     let mid = pose.apply(&(0.5 * (a + b)));
-    about(pose, &rot(&axis, sign * TIP * phi), &mid)
+    about(pose, &rot(&(pose.r * (a - b)), tip_sign(pose, (a, b)) * TIP * phi), &mid)
+}
+
+/// The direction (±1, about `pose.r (a − b)`) of [`tipped`]'s turn: the one that swings the
+/// bottom away from the person. A tipped object's carry pitches the same way
+/// ([`carried`]'s `sign`), so the two add up.
+pub fn tip_sign(pose: &Rigid, (a, b): (&Vector3<f64>, &Vector3<f64>)) -> f64 {
+    let down = pose.r * Vector3::y();
+    if (rot(&(pose.r * (a - b)), 90.0) * down).z < 0.0 { 1.0 } else { -1.0 }
 }
 
 /// How much nearer the body than its near face a box turned over about the middle of its sides

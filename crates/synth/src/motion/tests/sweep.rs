@@ -16,6 +16,8 @@ fn sweep_all_subjects_and_seeds() {
     // unheld, depth below the floor, a ball's roll slip, least turn of a handled object.
     let mut worst = (f32::MAX, 0.0f64, 0.0f64, 0.0f32, 0.0f64);
     let mut turns = (0.0f64, f64::MIN, f64::MIN, 0.0f64, f64::MAX);
+    // Least final turn of a box turned over, least turn of the tipped stool.
+    let mut over = (f64::MAX, f64::MAX);
     for sub in 1..=8u32 {
         for seed in [3u64, 101] {
             for r in survey(&pairs, person(sub, seed + sub as u64)) {
@@ -31,6 +33,12 @@ fn sweep_all_subjects_and_seeds() {
                 turns.3 = turns.3.max(r.roll_slip.0);
                 if r.needs_hands {
                     turns.4 = turns.4.min(r.turned.0);
+                }
+                if r.flips {
+                    over.0 = over.0.min(r.end_turn);
+                }
+                if r.tips {
+                    over.1 = over.1.min(r.turned.0);
                 }
                 let f = r.failures();
                 if f.is_empty() {
@@ -49,6 +57,11 @@ fn sweep_all_subjects_and_seeds() {
     println!(
         "SWEEP worst: spin {spin:.1} deg/s, unheld gap {gap:.4}, sunk {sunk:.4}, roll slip \
          {roll:.4}, least turn of a handled object {turned:.1} deg"
+    );
+    println!(
+        "SWEEP least: a box turned over ends {:.1} deg from its first orientation, the stool \
+         tips {:.1} deg",
+        over.0, over.1
     );
     assert!(failed.is_empty(), "{} checks fail:\n{}", failed.len(), failed.join("\n"));
 }
