@@ -19,8 +19,9 @@
 //! [`crate::skeleton::JOINT_LIMITS`], and no joint or point of the object's box moves more than
 //! 8 cm per frame. The object turns as it is handled ([`turn`]): no faster than 300°/s, by at
 //! least 10° wherever the hands handle it; an object no hand holds rests on the floor (or, the
-//! backpack, on the body), none sinks more than 1 cm below the floor, and a ball rolling on the
-//! floor slips less than 3 mm per frame.
+//! backpack, on the body), none sinks more than 1 cm below the floor, a ball or the rolled mat
+//! rolling on the floor slips less than 3 mm per frame, a box turned over in the hands is put
+//! down at least 170° from its first orientation, and the tipped stool turns by at least 80°.
 
 mod collide;
 mod info;
