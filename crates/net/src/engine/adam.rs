@@ -57,11 +57,11 @@ impl Adam {
             .zip(self.v.par_chunks_mut(4096))
             .zip(grads.par_chunks(4096))
             .for_each(|(((p, m), v), g)| {
-                for i in 0..p.len() {
-                    m[i] = m[i] * BETA_1 + g[i] * (1.0 - BETA_1);
-                    v[i] = v[i] * BETA_2 + g[i] * g[i] * (1.0 - BETA_2);
-                    let delta = m[i] * factor / (v[i].sqrt() + eps);
-                    p[i] -= delta * lr;
+                for (((p, m), v), &g) in p.iter_mut().zip(m).zip(v).zip(g) {
+                    *m = *m * BETA_1 + g * (1.0 - BETA_1);
+                    *v = *v * BETA_2 + g * g * (1.0 - BETA_2);
+                    let delta = *m * factor / (v.sqrt() + eps);
+                    *p -= delta * lr;
                 }
             });
     }
