@@ -49,8 +49,8 @@ pub struct LiftArgs {
     /// Recompute frames whose clouds already exist.
     #[arg(long)]
     force: bool,
-    /// Voxel size for downsampling, metres (default: keep every point).
-    #[arg(long)]
+    /// Voxel size for downsampling, metres, in (0, 1] (default: keep every point).
+    #[arg(long, value_parser = crate::limits::f32_in(0.0, 1.0, true))]
     voxel: Option<f32>,
     /// Skip BEHAVE's median-box filter.
     #[arg(long)]
@@ -86,14 +86,15 @@ pub struct ContactsArgs {
     /// Samples on the object surface. Default: BEHAVE's 10000 for the dataset's fits; with
     /// `--pred`, as many as the frame's ground-truth contact file has (so predicted and true
     /// contact counts compare), else 10000.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::limits::usize_in(1, crate::limits::MAX_SAMPLES))]
     samples: Option<usize>,
     /// Write the contact files under `OUT/<seq>/<frame>/<cat>/fit01/` instead of into the
     /// dataset (for read-only storage; not with `--pred`, which writes into PRED).
     #[arg(long, conflicts_with = "pred")]
     out: Option<PathBuf>,
-    /// Contact threshold on the signed distance, metres (BEHAVE: 0.02).
-    #[arg(long, default_value_t = behave_data::contacts::CONTACT_THRESHOLD)]
+    /// Contact threshold on the signed distance, metres, in (0, 1] (BEHAVE: 0.02).
+    #[arg(long, default_value_t = behave_data::contacts::CONTACT_THRESHOLD,
+          value_parser = crate::limits::f32_in(0.0, 1.0, true))]
     threshold: f32,
     /// Sampling seed.
     #[arg(long, default_value_t = 0)]
@@ -238,13 +239,26 @@ pub fn run_info(args: InfoArgs) -> anyhow::Result<()> {
         list("malformed", &s.malformed);
         list("empty masks", &s.empty_masks);
         list("empty clouds", &s.empty_clouds);
+        list("skipped folders", &s.odd_folders);
     }
     for b in rep.broken.iter().chain(&rep.bad_templates) {
         println!("  error: {b}");
     }
+    if !rep.tmp_files.is_empty() {
+        println!(
+            "  {} left by an interrupted run (removed by the next track / synth):",
+            plural(rep.tmp_files.len(), "temporary file")
+        );
+        for t in rep.tmp_files.iter().take(limit) {
+            println!("    {t}");
+        }
+    }
     let n = rep.problems();
     if n > 0 {
         println!("{} found", plural(n, "problem"));
+        if args.deep {
+            bail!("{} found by --deep", plural(n, "problem"));
+        }
     } else {
         println!(
             "no problems found{}",

@@ -40,7 +40,8 @@ pub struct EvalArgs {
     #[arg(long = "seq")]
     seqs: Vec<String>,
     /// Surface samples per mesh for the Chamfer distance (CHORE: 10000).
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000,
+          value_parser = crate::limits::usize_in(1, crate::limits::MAX_SAMPLES))]
     chamfer_samples: usize,
     /// Seed of the Chamfer sampling.
     #[arg(long, default_value_t = 0)]

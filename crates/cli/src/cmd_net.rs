@@ -23,14 +23,15 @@ pub struct TrainArgs {
     #[arg(long)]
     pub resume: bool,
     /// Epochs.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::limits::usize_in(1, 1_000_000))]
     pub epochs: usize,
     /// Query points per sample and step (the logged losses are per query point, so runs with
     /// different values compare).
-    #[arg(long, default_value_t = 20000)]
+    #[arg(long, default_value_t = 20000,
+          value_parser = crate::limits::usize_in(1, crate::limits::MAX_SAMPLES))]
     pub points: usize,
     /// Adam learning rate.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = crate::limits::f64_pos(0.0, 10.0))]
     pub lr: f64,
     /// Seed.
     #[arg(long, default_value_t = 0)]
@@ -211,10 +212,11 @@ pub struct PredictArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Uniform query points in the 2 m grid.
-    #[arg(long, default_value_t = 200_000)]
+    #[arg(long, default_value_t = 200_000,
+          value_parser = crate::limits::usize_in(1, crate::limits::MAX_SAMPLES))]
     pub points: usize,
-    /// Keep points whose predicted distance is below this, metres.
-    #[arg(long, default_value_t = 0.02)]
+    /// Keep points whose predicted distance is below this, metres, in (0, 1].
+    #[arg(long, default_value_t = 0.02, value_parser = crate::limits::f32_in(0.0, 1.0, true))]
     pub threshold: f32,
 }
 

@@ -13,13 +13,15 @@ pub struct SynthArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Number of sequences.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2,
+          value_parser = crate::limits::usize_in(1, crate::limits::MAX_SEQUENCES))]
     pub sequences: usize,
     /// Frames written per sequence.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5,
+          value_parser = crate::limits::usize_in(1, crate::limits::MAX_FRAMES))]
     pub frames: usize,
     /// Written frame rate (1 = BEHAVE's main release; at most 30).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::limits::f64_pos(0.0, 30.0))]
     pub fps: f64,
     /// Image size WxH (BEHAVE is 2048x1536).
     #[arg(long, default_value = "640x480")]
@@ -91,6 +93,10 @@ fn parse_resolution(s: &str) -> anyhow::Result<(u32, u32)> {
         .with_context(|| format!("--resolution `{s}`: expected WxH, e.g. 640x480"))?;
     let w: u32 = w.trim().parse().with_context(|| format!("--resolution `{s}`: bad width"))?;
     let h: u32 = h.trim().parse().with_context(|| format!("--resolution `{s}`: bad height"))?;
+    let max = crate::limits::MAX_IMAGE_SIDE;
+    if !(8..=max).contains(&w) || !(8..=max).contains(&h) {
+        bail!("--resolution `{s}`: each side must be 8 to {max} pixels");
+    }
     Ok((w, h))
 }
 
@@ -100,9 +106,54 @@ fn parse_subject(s: &str) -> anyhow::Result<u32> {
     digits.parse().with_context(|| format!("--subjects: `{s}` is not Sub01..Sub08"))
 }
 
+/// Everything that determines what `behave synth` writes (all arguments but `--out`, `--force`
+/// and `--threads`; model files by checksum), plus the program version: `<out>/synth.json`.
+fn record(args: &SynthArgs) -> anyhow::Result<serde_json::Value> {
+    let model = |p: &Option<PathBuf>| -> anyhow::Result<serde_json::Value> {
+        Ok(match p {
+            Some(p) => serde_json::json!({
+                "path": p.display().to_string(),
+                "checksum": crate::manifest::file_checksum(p)?,
+            }),
+            None => serde_json::Value::Null,
+        })
+    };
+    Ok(serde_json::json!({
+        "sequences": args.sequences,
+        "frames": args.frames,
+        "fps": args.fps,
+        "resolution": args.resolution,
+        "seed": args.seed,
+        "objects": args.objects,
+        "subjects": args.subjects,
+        "actions": args.actions,
+        "clean": args.clean,
+        "sensor": args.sensor,
+        "sensor_set": args.sensor_set,
+        "split": args.split,
+        "kinects": args.kinects,
+        "png_masks": args.png_masks,
+        "sensor_off": args.sensor_off,
+        "distortion": args.distortion,
+        "body": args.body,
+        "model": model(&args.model)?,
+        "model_female": model(&args.model_female)?,
+        "version": env!("CARGO_PKG_VERSION"),
+    }))
+}
+
 /// Runs `behave synth`.
 pub fn run_synth(args: SynthArgs) -> anyhow::Result<()> {
     let (width, height) = parse_resolution(&args.resolution)?;
+    let existing = std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some());
+    crate::manifest::check_and_write_record(
+        &args.out,
+        crate::manifest::SYNTH_RECORD,
+        &record(&args)?,
+        existing,
+        args.force,
+    )?;
+    crate::manifest::clean_stale_tmp(&args.out);
     let body = match (&args.model, args.body.as_str()) {
         (Some(m), _) => BodyChoice::Model { male: m.clone(), female: args.model_female.clone() },
         (None, "open") => BodyChoice::Open,

@@ -95,12 +95,17 @@ pub fn run_track(args: TrackArgs) -> anyhow::Result<()> {
     let capture = behave_data::Capture::open(&dataset)?;
     crate::select::sequences(&capture, &args.seq)?;
     let (body, prior, opts) = prepare(&args)?;
-    check_existing(&opts, &manifest_for(&args, &opts)?)?;
+    let manifest = manifest_for(&args, &opts)?;
+    check_existing(&opts, &manifest)?;
+    // Recorded before any frame is written, so a run killed early is guarded too.
+    manifest.write(&opts.out)?;
+    crate::manifest::clean_stale_tmp(&opts.out);
     println!("pose prior: {}", prior.source);
     if let Some(p) = opts.method.predictor() {
         let c = p.config();
         println!("network: `{}` ({}^3 input), {} parts", c.name, c.resolution, c.num_parts);
     }
+    report_skipped(&capture, &opts);
     let results = track(&capture, &body, &prior, &opts)?;
     let mut failed = 0;
     for r in results {
@@ -108,17 +113,25 @@ pub fn run_track(args: TrackArgs) -> anyhow::Result<()> {
             Ok(s) => {
                 let per = s.seconds / s.fitted.max(1) as f64;
                 println!(
-                    "{}: {} frames, {} fitted ({:.2} s/frame), {} resumed, {} partial, {} failed",
+                    "{}: {} frames, {} fitted ({:.2} s/frame), {} resumed, {} partial, {} suspect, \
+                     {} failed",
                     s.name,
                     s.frames,
                     s.fitted,
                     per,
                     s.resumed,
                     s.partial,
+                    s.suspect.len(),
                     s.failed.len()
                 );
+                for (f, e) in &s.partial_frames {
+                    println!("  partial {f}: {e}");
+                }
+                for (f, e) in &s.suspect {
+                    println!("  suspect {f}: {e}");
+                }
                 for (f, e) in &s.failed {
-                    println!("  {f}: {e}");
+                    println!("  failed {f}: {e}");
                 }
                 failed += s.failed.len();
             }
@@ -136,6 +149,34 @@ pub fn run_track(args: TrackArgs) -> anyhow::Result<()> {
         anyhow::bail!("{failed} frames or sequences failed");
     }
     Ok(())
+}
+
+/// Prints what tracking will skip: sequence folders without `info.json` and sub-folders of the
+/// selected sequences that are not named like BEHAVE frames.
+fn report_skipped(capture: &behave_data::Capture, opts: &TrackOptions) {
+    let seq_root = capture.root.join(behave_data::layout::SEQUENCES_DIR);
+    if opts.sequences.is_none()
+        && let Ok(rd) = std::fs::read_dir(&seq_root)
+    {
+        let mut lacking: Vec<String> = rd
+            .flatten()
+            .filter(|e| e.path().is_dir())
+            .filter(|e| !e.path().join(behave_data::layout::INFO_FILE).is_file())
+            .map(|e| e.path().display().to_string())
+            .collect();
+        lacking.sort();
+        for l in lacking {
+            println!("skipped sequence folder {l}: no {}", behave_data::layout::INFO_FILE);
+        }
+    }
+    let names = opts.sequences.clone().unwrap_or_else(|| capture.sequences.clone());
+    for name in opts.shard.select(&names) {
+        if let Ok(seq) = capture.sequence(&name) {
+            for f in seq.odd_folders() {
+                println!("{name}: skipped folder `{f}`: not named like a BEHAVE frame (t0003.000)");
+            }
+        }
+    }
 }
 
 /// The manifest of a tracking run with these arguments.
@@ -157,6 +198,18 @@ pub fn manifest_for(
             "object samples per frame = the frame's ground-truth contact file's (else 10000)"
                 .into(),
         ),
+        weights_checksum: match (&opts.method, &args.weights) {
+            (Method::FitInput, _) => None,
+            (Method::Behave(_), None) => Some("shipped".into()),
+            (Method::Behave(_), Some(w)) => {
+                let file = if w.is_dir() { w.join("model.bpk") } else { w.clone() };
+                Some(crate::manifest::file_checksum(&file)?)
+            }
+        },
+        model_checksum: {
+            let p = std::path::Path::new(&args.model);
+            if p.is_file() { Some(crate::manifest::file_checksum(p)?) } else { None }
+        },
     })
 }
 
@@ -174,6 +227,10 @@ pub fn check_existing(opts: &TrackOptions, new: &crate::manifest::Manifest) -> a
         Some(format!("body model `{}`", old.model))
     } else if old.weights != new.weights {
         Some(format!("weights `{}`", old.weights.as_deref().unwrap_or("none")))
+    } else if old.weights_checksum.is_some() && old.weights_checksum != new.weights_checksum {
+        Some("other weights under the same path (checksum differs)".to_string())
+    } else if old.model_checksum.is_some() && old.model_checksum != new.model_checksum {
+        Some("another body model file under the same path (checksum differs)".to_string())
     } else if old.config != new.config {
         Some("another fitting configuration".to_string())
     } else {
@@ -185,6 +242,15 @@ pub fn check_existing(opts: &TrackOptions, new: &crate::manifest::Manifest) -> a
             opts.out.display(),
             opts.out.join(crate::manifest::MANIFEST).display()
         ),
+        None if old.version != new.version => {
+            eprintln!(
+                "warning: {} was tracked by behave {}, this is {}; resumed frames keep the old fits",
+                opts.out.display(),
+                old.version,
+                new.version
+            );
+            Ok(())
+        }
         None => Ok(()),
     }
 }

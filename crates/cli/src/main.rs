@@ -17,6 +17,7 @@ mod cmd_track;
 mod cmd_view;
 mod config_toml;
 mod experiment;
+mod limits;
 mod manifest;
 mod models;
 mod pred_contacts;
@@ -29,8 +30,9 @@ struct Cli {
     /// More log output (-v info, -vv debug, -vvv trace). `RUST_LOG` overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true, help_heading = "Global options")]
     verbose: u8,
-    /// Worker threads (default: all cores).
-    #[arg(long, global = true, help_heading = "Global options")]
+    /// Worker threads, 1 to 1024 (default: all cores).
+    #[arg(long, global = true, help_heading = "Global options",
+          value_parser = limits::usize_in(1, limits::MAX_THREADS))]
     threads: Option<usize>,
     #[command(subcommand)]
     command: Command,

@@ -28,6 +28,13 @@ pub struct Manifest {
     /// Samples per predicted contact file and how that number was chosen.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contacts: Option<String>,
+    /// Checksum of the weights file ([`file_checksum`]; `shipped` for the embedded weights),
+    /// so that other weights under the same path are noticed; absent for `fit-input`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights_checksum: Option<String>,
+    /// Checksum of the body model file when `model` names one ([`file_checksum`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_checksum: Option<String>,
 }
 
 impl Manifest {
@@ -50,6 +57,96 @@ impl Manifest {
         let text = serde_json::to_string_pretty(self)?;
         behave_jobs::atomic_write(&path, text.as_bytes())
             .with_context(|| format!("writing {}", path.display()))
+    }
+}
+
+/// File in a simulated dataset root (`behave synth --out`) recording what made it.
+pub const SYNTH_RECORD: &str = "synth.json";
+
+/// Checksum of a file's bytes (FNV-1a 64, hex; [`behave_jobs::fnv1a_hex`]), for
+/// the records: weights and model files are identified by content, not by path.
+pub fn file_checksum(path: &Path) -> anyhow::Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(behave_jobs::fnv1a_hex(&bytes))
+}
+
+/// The top-level keys whose values differ between two JSON objects (all of them when either
+/// is not an object), sorted.
+pub fn differing_keys(old: &serde_json::Value, new: &serde_json::Value) -> Vec<String> {
+    let (Some(a), Some(b)) = (old.as_object(), new.as_object()) else {
+        return vec!["<record>".into()];
+    };
+    let mut keys: Vec<String> =
+        a.keys().chain(b.keys()).filter(|k| a.get(*k) != b.get(*k)).cloned().collect();
+    keys.sort();
+    keys.dedup();
+    keys
+}
+
+/// Guards a batch output root against mixing outputs of different parameters: `record` (a JSON
+/// object of everything that determines the content, including the program version) is compared
+/// with `root/file` from an earlier run. A difference is an error naming the differing keys,
+/// unless `force` (every output is then rewritten). `existing` says whether the root already
+/// holds outputs; such a root without a record is refused too (it was made by something else,
+/// or by a version before records), again unless `force`. On success the record is written, before
+/// any output, so that a run killed early is guarded as well.
+pub fn check_and_write_record(
+    root: &Path,
+    file: &str,
+    record: &serde_json::Value,
+    existing: bool,
+    force: bool,
+) -> anyhow::Result<()> {
+    let path = root.join(file);
+    if !force {
+        if path.is_file() {
+            let bytes =
+                std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+            let old: serde_json::Value = serde_json::from_slice(&bytes)
+                .with_context(|| format!("{}: not a parameter record", path.display()))?;
+            let diff = differing_keys(&old, record);
+            if !diff.is_empty() {
+                let show = |v: &serde_json::Value, k: &str| {
+                    v.get(k).map_or("(absent)".to_string(), |x| x.to_string())
+                };
+                let lines: Vec<String> = diff
+                    .iter()
+                    .map(|k| format!("  {k}: was {}, now {}", show(&old, k), show(record, k)))
+                    .collect();
+                bail!(
+                    "{} was made with other parameters ({}):\n{}\nits outputs would be mixed \
+                     with new ones; pass --force to rewrite everything, or choose another --out",
+                    root.display(),
+                    path.display(),
+                    lines.join("\n")
+                );
+            }
+        } else if existing {
+            bail!(
+                "{} already holds outputs but no {file} recording how they were made; pass \
+                 --force to rewrite everything, or choose another --out",
+                root.display()
+            );
+        }
+    }
+    let text = serde_json::to_string_pretty(record)?;
+    behave_jobs::atomic_write(&path, text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Removes the temporary files a killed run left under `root` ([`behave_jobs::stale`]) and
+/// prints what it removed.
+pub fn clean_stale_tmp(root: &Path) {
+    let removed = behave_jobs::stale::remove_stale_tmp(root);
+    if !removed.is_empty() {
+        println!(
+            "removed {} stale temporary file(s) left by an interrupted run under {}",
+            removed.len(),
+            root.display()
+        );
+        for p in removed.iter().take(5) {
+            println!("  {}", p.display());
+        }
     }
 }
 
@@ -138,6 +235,8 @@ mod tests {
             config: serde_json::json!({}),
             version: "0".into(),
             contacts: None,
+            weights_checksum: None,
+            model_checksum: None,
         };
         m.write(dir.path()).unwrap();
         assert_eq!(Manifest::read(dir.path()).unwrap().unwrap(), m);
@@ -146,5 +245,25 @@ mod tests {
         assert_eq!(resolve(dir.path(), Some("x"), Some("open")).unwrap().fit, "x");
         let e = resolve(dir.path(), None, Some("open-female")).unwrap_err().to_string();
         assert!(e.contains("disagrees") && e.contains("`open`"), "{e}");
+    }
+
+    #[test]
+    fn records_refuse_other_parameters_unless_forced() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = serde_json::json!({"seed": 0, "resolution": "640x480", "version": "1"});
+        let b = serde_json::json!({"seed": 1, "resolution": "640x480", "version": "1"});
+        check_and_write_record(dir.path(), SYNTH_RECORD, &a, false, false).unwrap();
+        check_and_write_record(dir.path(), SYNTH_RECORD, &a, true, false).unwrap();
+        let e = check_and_write_record(dir.path(), SYNTH_RECORD, &b, true, false).unwrap_err();
+        let e = e.to_string();
+        assert!(e.contains("seed: was 0, now 1") && e.contains("--force"), "{e}");
+        assert!(!e.contains("resolution"), "only differing keys are listed: {e}");
+        check_and_write_record(dir.path(), SYNTH_RECORD, &b, true, true).unwrap();
+        let back: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join(SYNTH_RECORD)).unwrap()).unwrap();
+        assert_eq!(back, b, "--force rewrites the record");
+        let other = tempfile::tempdir().unwrap();
+        let e = check_and_write_record(other.path(), SYNTH_RECORD, &a, true, false).unwrap_err();
+        assert!(e.to_string().contains("no synth.json"), "{e}");
     }
 }

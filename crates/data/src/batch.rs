@@ -134,23 +134,7 @@ pub fn lift_sequence_to(
                     Ok(l)
                 }) {
                     Ok(l) => {
-                        let mut w: Vec<String> = l
-                            .missing_cameras
-                            .iter()
-                            .map(|(k, file)| format!("camera k{k} skipped (missing {file})"))
-                            .collect();
-                        if !l.empty_person_masks.is_empty() {
-                            w.push(format!(
-                                "empty person mask in cameras {:?}",
-                                l.empty_person_masks
-                            ));
-                        }
-                        if !l.empty_object_masks.is_empty() {
-                            w.push(format!(
-                                "empty object mask in cameras {:?}",
-                                l.empty_object_masks
-                            ));
-                        }
+                        let mut w = l.problems();
                         if l.person.is_empty() {
                             w.push("empty person cloud".into());
                         }

@@ -133,6 +133,20 @@ impl Sequence {
         Ok(Sequence { name, dir, info, frames })
     }
 
+    /// Sub-folders of the sequence that are not frames (not named `t\d{4}\.\d{3}`, see
+    /// [`layout::parse_frame_name`]): skipped by every command, reported by `behave info` and
+    /// `behave track`. Sorted.
+    pub fn odd_folders(&self) -> Vec<String> {
+        let mut out: Vec<String> = list_dir(&self.dir)
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|(n, p)| p.is_dir() && layout::parse_frame_name(n).is_none())
+            .map(|(n, _)| n)
+            .collect();
+        out.sort();
+        out
+    }
+
     /// The kinect ids (`info.json` `kinects`, default 0..3).
     pub fn kinects(&self) -> Vec<u32> {
         self.info.kinect_ids()

@@ -114,6 +114,18 @@ pub fn annotate_with_index(
     index: &MeshIndex,
     opts: &ContactOptions,
 ) -> Result<Contacts> {
+    if opts.samples == 0 || opts.samples > 10_000_000 {
+        return Err(DataError::Invalid(format!(
+            "contacts: samples must be in 1..=10000000, got {}",
+            opts.samples
+        )));
+    }
+    if !(opts.threshold.is_finite() && opts.threshold > 0.0) {
+        return Err(DataError::Invalid(format!(
+            "contacts: threshold must be a finite distance > 0 m, got {}",
+            opts.threshold
+        )));
+    }
     if index.num_faces() != body.mesh.faces.len() {
         return Err(DataError::Invalid(format!(
             "contacts: the index has {} faces, the body mesh {}",

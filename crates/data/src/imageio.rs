@@ -133,13 +133,62 @@ pub fn encode_color_jpeg(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>>
     Ok(out)
 }
 
+/// Most pixels an image of the release may have (Kinect colour is 2048×1536 ≈ 3.1 million;
+/// 4× that leaves room for other sensors). Checked from the header before pixels are decoded.
+pub const MAX_PIXELS: u64 = 1 << 24;
+
+/// Refuses a file whose end is missing: a JPEG must end with its end-of-image marker (`FF D9`,
+/// trailing zero padding allowed) and a PNG with its `IEND` chunk. Decoders fill a cut-off
+/// image with grey or zeros without complaint (a JPEG mask cut in half then reads as half
+/// person), so truncation has to be detected from the container.
+pub fn check_complete(path: &Path, bytes: &[u8], format: ImageFormat) -> Result<()> {
+    match format {
+        ImageFormat::Jpeg => {
+            let end = bytes.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+            if end < 4 || bytes[end - 2..end] != [0xFF, 0xD9] {
+                return Err(DataError::image(
+                    path,
+                    format!(
+                        "truncated JPEG: no end-of-image marker (FF D9) after {} bytes",
+                        bytes.len()
+                    ),
+                ));
+            }
+        }
+        ImageFormat::Png => {
+            const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x82];
+            if bytes.len() < 12 || bytes[bytes.len() - 12..] != IEND {
+                return Err(DataError::image(
+                    path,
+                    format!("truncated PNG: no IEND chunk at the end of its {} bytes", bytes.len()),
+                ));
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
 fn decode(path: &Path, bytes: &[u8]) -> Result<DynamicImage> {
     let format = image::guess_format(bytes).map_err(|e| DataError::image(path, e.to_string()))?;
     if !matches!(format, ImageFormat::Png | ImageFormat::Jpeg) {
         return Err(DataError::image(path, format!("unsupported image format {format:?}")));
     }
-    image::load_from_memory_with_format(bytes, format)
-        .map_err(|e| DataError::image(path, e.to_string()))
+    check_complete(path, bytes, format)?;
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(512 << 20);
+    reader.limits(limits);
+    let (w, h) = image::ImageReader::with_format(std::io::Cursor::new(bytes), format)
+        .into_dimensions()
+        .map_err(|e| DataError::image(path, e.to_string()))?;
+    if w == 0 || h == 0 || w as u64 * h as u64 > MAX_PIXELS {
+        return Err(DataError::image(
+            path,
+            format!("header declares {w}×{h} pixels (at most {MAX_PIXELS}, non-empty)"),
+        ));
+    }
+    reader.decode().map_err(|e| DataError::image(path, e.to_string()))
 }
 
 /// Decodes a depth PNG (must be 16-bit single-channel); `path` names the file in errors.
@@ -241,8 +290,17 @@ mod tests {
         let e = decode_depth(Path::new("k0.depth.png"), &png8).unwrap_err();
         assert!(e.to_string().contains("16-bit"), "{e}");
         let jpg = encode_color_jpeg(16, 16, &[128; 16 * 16 * 3]).unwrap();
-        let e = decode_color(Path::new("t.jpg"), &jpg[..jpg.len() / 2]);
-        assert!(e.is_err());
+        let e = decode_color(Path::new("t.jpg"), &jpg[..jpg.len() / 2]).unwrap_err();
+        assert!(e.to_string().contains("truncated JPEG"), "{e}");
+        // A mask cut in half (the decoder alone would fill the rest without complaint).
+        let m = encode_mask(16, 16, &[false; 256], MaskFormat::Jpeg).unwrap();
+        let e = decode_mask(Path::new("m.jpg"), &m[..m.len() - 2]).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+        let mut padded = m.clone();
+        padded.extend_from_slice(&[0, 0]);
+        assert!(decode_mask(Path::new("m.jpg"), &padded).is_ok(), "zero padding is fine");
+        let e = decode_mask(Path::new("m.png"), &png8[..png8.len() - 1]).unwrap_err();
+        assert!(e.to_string().contains("truncated PNG"), "{e}");
         assert!(encode_depth_png(3, 3, &[0; 8]).is_err());
     }
 }

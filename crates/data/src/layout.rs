@@ -107,11 +107,12 @@ pub fn frame_name(t: f64) -> String {
 }
 
 /// The time in seconds encoded in a frame folder name (`t0003.033` → 3.033); `None` if the name
-/// is not of that form.
+/// is not of BEHAVE's form `t` + at least 4 digits + `.` + exactly 3 digits (`t\d{4,}\.\d{3}`;
+/// `t0004.0001` is not a frame, so it is not tracked as an extra one).
 pub fn parse_frame_name(name: &str) -> Option<f64> {
     let rest = name.strip_prefix('t')?;
     let (int, frac) = rest.split_once('.')?;
-    if int.is_empty() || frac.is_empty() {
+    if int.len() < 4 || frac.len() != 3 {
         return None;
     }
     if !int.bytes().chain(frac.bytes()).all(|b| b.is_ascii_digit()) {
@@ -390,6 +391,9 @@ mod tests {
         assert_eq!(frame_name(1234.5), "t1234.500");
         assert_eq!(parse_frame_name("t0003.033"), Some(3.033));
         assert_eq!(parse_frame_name("t0003"), None);
+        assert_eq!(parse_frame_name("t0004.0001"), None);
+        assert_eq!(parse_frame_name("t4.000"), None);
+        assert_eq!(parse_frame_name("t12345.500"), Some(12345.5));
         assert_eq!(parse_frame_name("tx003.000"), None);
         assert_eq!(parse_frame_name("info.json"), None);
         assert!(is_keyframe("t0004.000"));

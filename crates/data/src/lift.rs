@@ -305,6 +305,37 @@ pub struct LiftedFrame {
     pub empty_person_masks: Vec<u32>,
     /// Cameras whose object mask had no foreground pixel.
     pub empty_object_masks: Vec<u32>,
+    /// Cameras skipped because a file could not be read or decoded (truncated, corrupt, wrong
+    /// size), with the error: like a missing camera, the others still count.
+    pub corrupt_cameras: Vec<(u32, String)>,
+    /// Masks left out because they cover an implausible share of the image (more than
+    /// [`MAX_MASK_SHARE`]: an all-white or inverted mask), as (camera, reason). Their points
+    /// would be the whole scene.
+    pub degenerate_masks: Vec<(u32, String)>,
+}
+
+/// Largest share of the image a person or object mask may cover before it is treated as
+/// degenerate (an all-white, inverted or broken mask). At BEHAVE's 2–3 m a person covers well
+/// under a quarter of a Kinect image.
+pub const MAX_MASK_SHARE: f64 = 0.6;
+
+impl LiftedFrame {
+    /// Everything that makes this frame's input incomplete, one line each (missing, corrupt
+    /// and skipped cameras, empty and degenerate masks); empty when every view was usable.
+    pub fn problems(&self) -> Vec<String> {
+        let mut out: Vec<String> =
+            self.missing_cameras.iter().map(|(k, f)| format!("k{k}: missing {f}")).collect();
+        out.extend(self.corrupt_cameras.iter().map(|(k, e)| format!("k{k}: skipped: {e}")));
+        out.extend(self.degenerate_masks.iter().map(|(k, e)| format!("k{k}: {e}")));
+        out.extend(self.empty_person_masks.iter().map(|k| format!("k{k}: empty person mask")));
+        out.extend(self.empty_object_masks.iter().map(|k| format!("k{k}: empty object mask")));
+        out
+    }
+
+    /// Cameras that contributed no usable view (missing or corrupt).
+    pub fn skipped_cameras(&self) -> Vec<u32> {
+        self.missing_cameras.iter().chain(&self.corrupt_cameras).map(|(k, _)| *k).collect()
+    }
 }
 
 struct View {
@@ -312,6 +343,19 @@ struct View {
     object: Cloud,
     person_empty: bool,
     object_empty: bool,
+    degenerate: Vec<String>,
+}
+
+/// `Some(reason)` when `mask` covers more than [`MAX_MASK_SHARE`] of the image.
+fn degenerate_mask(mask: &crate::imageio::Mask, what: &str) -> Option<String> {
+    let share = mask.count() as f64 / mask.data.len().max(1) as f64;
+    (share > MAX_MASK_SHARE).then(|| {
+        format!(
+            "{what} mask covers {:.0}% of the image (more than {:.0}%: full or inverted), ignored",
+            100.0 * share,
+            100.0 * MAX_MASK_SHARE
+        )
+    })
 }
 
 fn lift_view(frame: &Frame, cam: &LiftCamera) -> Result<View> {
@@ -324,16 +368,23 @@ fn lift_view(frame: &Frame, cam: &LiftCamera) -> Result<View> {
         DataError::Invalid(msg) => DataError::image(what, msg),
         other => other,
     };
+    let bad = [degenerate_mask(&pm, "person"), degenerate_mask(&om, "object")];
     let [person, object] = backproject_masks(
         &cam.rays,
         &cam.cam_to_world,
         &depth,
         [&pm, &om],
         Some(&color),
-        [true, true],
+        [bad[0].is_none(), bad[1].is_none()],
     )
     .map_err(|e| named(e, frame.depth_path(k)))?;
-    Ok(View { person, object, person_empty: pm.count() == 0, object_empty: om.count() == 0 })
+    Ok(View {
+        person,
+        object,
+        person_empty: pm.count() == 0,
+        object_empty: om.count() == 0,
+        degenerate: bad.into_iter().flatten().collect(),
+    })
 }
 
 /// The first file camera `k` of `frame` lacks, if any (colour, depth, person mask, object mask).
@@ -355,13 +406,22 @@ pub fn missing_camera_file(frame: &Frame, k: u32) -> Option<String> {
 
 /// Lifts one frame: decodes every available camera (in parallel), back-projects the person
 /// and object masks, fuses the views, filters and optionally downsamples. A camera with a
-/// missing file is skipped with a warning (listed in `missing_cameras`); a corrupt image is an
-/// error naming the file; a frame with no camera at all is an error.
+/// missing file is skipped with a warning (listed in `missing_cameras`), and so is a camera
+/// whose files cannot be decoded (`corrupt_cameras`, with the error naming the file); a mask
+/// covering an implausible share of the image is left out (`degenerate_masks`). A frame with no
+/// usable camera at all is an error.
 pub fn lift_frame(
     frame: &Frame,
     cameras: &[LiftCamera],
     opts: &LiftOptions,
 ) -> Result<LiftedFrame> {
+    if let Some(v) = opts.voxel
+        && !(v.is_finite() && v > 0.0)
+    {
+        return Err(DataError::Invalid(format!(
+            "lift: voxel size must be a finite length > 0 m, got {v}"
+        )));
+    }
     let mut out = LiftedFrame::default();
     let mut present = Vec::new();
     for cam in cameras {
@@ -382,8 +442,24 @@ pub fn lift_frame(
     }
     let views: Vec<Result<View>> = present.par_iter().map(|c| lift_view(frame, c)).collect();
     let (mut person, mut object) = (Cloud::default(), Cloud::default());
+    let mut first_error = None;
+    let mut usable = 0;
     for (cam, v) in present.iter().zip(views) {
-        let v = v?;
+        let v = match v {
+            Ok(v) => v,
+            Err(e) => {
+                tracing::warn!(
+                    "{}: camera k{} skipped: {e}",
+                    frame.paths.dir.display(),
+                    cam.kinect
+                );
+                out.corrupt_cameras.push((cam.kinect, e.to_string()));
+                first_error.get_or_insert(e);
+                continue;
+            }
+        };
+        usable += 1;
+        out.degenerate_masks.extend(v.degenerate.iter().map(|d| (cam.kinect, d.clone())));
         if v.person_empty {
             out.empty_person_masks.push(cam.kinect);
         }
@@ -392,6 +468,12 @@ pub fn lift_frame(
         }
         person.extend(v.person);
         object.extend(v.object);
+    }
+    if usable == 0 {
+        // Every camera is unreadable: the frame has no input; report the first camera's error.
+        if let Some(e) = first_error {
+            return Err(e);
+        }
     }
     if !opts.no_filter {
         person = median_box_filter(&person, opts.person_box);

@@ -1,7 +1,9 @@
 //! The dataset survey behind `behave info`: sequences, frames, cameras, objects, subjects, and
 //! what is missing or malformed. Cheap checks (file existence, `info.json`, calibration, PLY
-//! headers of lifted clouds) always run; `deep` also decodes every image (empty masks,
-//! corrupt files) and parses the fits, keypoints and 30 fps npz (malformed files).
+//! headers of lifted clouds) always run; `deep` also decodes every image (empty, full or
+//! truncated masks, corrupt or truncated images, image sizes against the calibration) and parses
+//! the fits, ground-truth PLYs, contact npz files, keypoints and 30 fps npz (malformed files).
+//! Frame folders not named like BEHAVE's and leftover temporary files are reported too.
 
 use std::io::Read;
 use std::path::Path;
@@ -48,6 +50,8 @@ pub struct SequenceReport {
     pub empty_masks: Vec<String>,
     /// Lifted clouds with no point, `<frame>/<file>`.
     pub empty_clouds: Vec<String>,
+    /// Sub-folders skipped because they are not named like a BEHAVE frame (`t0003.000`).
+    pub odd_folders: Vec<String>,
 }
 
 /// Survey of a dataset.
@@ -65,6 +69,8 @@ pub struct CaptureReport {
     pub split: Option<(usize, usize)>,
     /// `split.json` problem, if any.
     pub split_error: Option<String>,
+    /// Temporary files left by an interrupted run (`*.<pid>.tmp`, [`behave_jobs::stale`]).
+    pub tmp_files: Vec<String>,
 }
 
 impl CaptureReport {
@@ -88,9 +94,11 @@ impl CaptureReport {
                         + s.malformed.len()
                         + s.empty_masks.len()
                         + s.empty_clouds.len()
+                        + s.odd_folders.len()
                         + s.calibration_error.iter().count()
                 })
                 .sum::<usize>()
+            + self.tmp_files.len()
     }
 }
 
@@ -113,11 +121,46 @@ struct FrameReport {
     object_fit: bool,
 }
 
-fn frame_report(f: &Frame, kinects: &[u32], deep: bool) -> FrameReport {
+/// An error when an image of `size` does not have the calibration's `want` size.
+fn size_check(path: &Path, size: (u32, u32), want: Option<(u32, u32)>) -> Option<String> {
+    let want = want?;
+    (size != want).then(|| {
+        format!(
+            "{}: image is {}×{} but calibration.json says {}×{}",
+            path.display(),
+            size.0,
+            size.1,
+            want.0,
+            want.1
+        )
+    })
+}
+
+/// Deep checks of a PLY that must hold a finite, non-empty mesh (a ground-truth fit).
+fn check_ply(path: &Path, r: &mut FrameReport) {
+    match behave_geom::ply::read(path) {
+        Ok(m) if m.vertices.is_empty() => {
+            r.malformed.push(format!("{}: no vertices", path.display()))
+        }
+        Ok(m) if m.vertices.iter().any(|v| v.iter().any(|x| !x.is_finite())) => {
+            r.malformed.push(format!("{}: non-finite vertex coordinates", path.display()))
+        }
+        Ok(_) => {}
+        Err(e) => r.malformed.push(e.to_string()),
+    }
+}
+
+fn frame_report(
+    f: &Frame,
+    kinects: &[u32],
+    sizes: &[(u32, (u32, u32))],
+    deep: bool,
+) -> FrameReport {
     let mut r = FrameReport::default();
     let rel =
         |p: &Path| format!("{}/{}", f.name, p.strip_prefix(&f.paths.dir).unwrap_or(p).display());
     for &k in kinects {
+        let want = sizes.iter().find(|(kk, _)| *kk == k).map(|(_, s)| *s);
         for p in [f.color_path(k), f.depth_path(k)] {
             if !p.is_file() {
                 r.missing.push(rel(&p));
@@ -131,8 +174,19 @@ fn frame_report(f: &Frame, kinects: &[u32], deep: bool) -> FrameReport {
             match p {
                 None => r.missing.push(format!("{}/{name}", f.name)),
                 Some(p) if deep => match imageio::read_mask(&p) {
-                    Ok(m) if m.count() == 0 => r.empty_masks.push(rel(&p)),
-                    Ok(_) => {}
+                    Ok(m) => {
+                        let share = m.count() as f64 / m.data.len().max(1) as f64;
+                        if m.count() == 0 {
+                            r.empty_masks.push(rel(&p));
+                        } else if share > crate::lift::MAX_MASK_SHARE {
+                            r.malformed.push(format!(
+                                "{}: mask covers {:.0}% of the image (full or inverted)",
+                                p.display(),
+                                100.0 * share
+                            ));
+                        }
+                        r.malformed.extend(size_check(&p, (m.width, m.height), want));
+                    }
                     Err(e) => r.malformed.push(e.to_string()),
                 },
                 Some(_) => {}
@@ -140,13 +194,19 @@ fn frame_report(f: &Frame, kinects: &[u32], deep: bool) -> FrameReport {
         }
         if deep {
             if f.depth_path(k).is_file() {
-                if let Err(e) = f.depth(k) {
-                    r.malformed.push(e.to_string());
+                match f.depth(k) {
+                    Ok(d) => {
+                        r.malformed.extend(size_check(&f.depth_path(k), (d.width, d.height), want))
+                    }
+                    Err(e) => r.malformed.push(e.to_string()),
                 }
             }
             if f.color_path(k).is_file() {
-                if let Err(e) = f.color(k) {
-                    r.malformed.push(e.to_string());
+                match f.color(k) {
+                    Ok(c) => {
+                        r.malformed.extend(size_check(&f.color_path(k), (c.width, c.height), want))
+                    }
+                    Err(e) => r.malformed.push(e.to_string()),
                 }
             }
         }
@@ -171,6 +231,17 @@ fn frame_report(f: &Frame, kinects: &[u32], deep: bool) -> FrameReport {
         }
         if r.object_fit {
             if let Err(e) = f.object_fit() {
+                r.malformed.push(e.to_string());
+            }
+        }
+        for p in [f.paths.person_fit_ply(), f.paths.object_fit_ply(&folder)] {
+            if p.is_file() {
+                check_ply(&p, &mut r);
+            }
+        }
+        let contact = f.paths.object_contact_npz(&folder);
+        if contact.is_file() {
+            if let Err(e) = crate::contacts::read_contacts(&contact) {
                 r.malformed.push(e.to_string());
             }
         }
@@ -217,9 +288,21 @@ pub fn sequence_report(seq: &Sequence, deep: bool, tick: &(dyn Fn() + Sync)) -> 
             && seq.dir.join(layout::OBJECT_FIT_ALL).is_file(),
         ..Default::default()
     };
-    if let Err(e) = seq.calibration() {
-        s.calibration_error = Some(e.to_string());
-    }
+    let sizes: Vec<(u32, (u32, u32))> = match seq.calibration() {
+        Ok(c) => c
+            .iter()
+            .map(|k| (k.kinect, (k.camera.intrinsics.width, k.camera.intrinsics.height)))
+            .collect(),
+        Err(e) => {
+            s.calibration_error = Some(e.to_string());
+            Vec::new()
+        }
+    };
+    s.odd_folders = seq
+        .odd_folders()
+        .into_iter()
+        .map(|n| format!("{}: not named like a BEHAVE frame (t0003.000), skipped", n))
+        .collect();
     if deep {
         if let Err(e) = seq.smpl_fit_all() {
             s.malformed.push(e.to_string());
@@ -232,7 +315,7 @@ pub fn sequence_report(seq: &Sequence, deep: bool, tick: &(dyn Fn() + Sync)) -> 
     let reports: Vec<FrameReport> = frames
         .par_iter()
         .map(|f| {
-            let r = frame_report(f, &kinects, deep);
+            let r = frame_report(f, &kinects, &sizes, deep);
             tick();
             r
         })
@@ -291,6 +374,10 @@ pub fn capture_report(
             r.bad_templates.push(e.to_string());
         }
     }
+    r.tmp_files = behave_jobs::stale::find_tmp_files(&capture.root)
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
     match capture.split() {
         Ok(Some(s)) => r.split = Some((s.train.len(), s.test.len())),
         Ok(None) => {}

@@ -342,6 +342,46 @@ impl FitConfig {
         if self.solver.max_iters == 0 {
             return Err("solver.max_iters must be >= 1".into());
         }
+        let s = &self.solver;
+        if !(s.lambda0.is_finite() && s.lambda0 > 0.0 && s.lambda0 <= 1e12) {
+            return Err(format!(
+                "solver.lambda0 must be finite and in (0, 1e12], got {}",
+                s.lambda0
+            ));
+        }
+        for (name, v) in [("rel_tol", s.rel_tol), ("step_tol", s.step_tol)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("solver.{name} must be finite and >= 0, got {v}"));
+            }
+        }
+        let sp = &self.sampling;
+        for (name, v) in
+            [("max_body_points", sp.max_body_points), ("max_object_points", sp.max_object_points)]
+        {
+            if !(1..=1_000_000).contains(&v) {
+                return Err(format!("sampling.{name} must be in 1..=1000000, got {v}"));
+            }
+        }
+        let n = &self.network;
+        for (name, v) in [
+            ("body_points", n.body_points),
+            ("object_points", n.object_points),
+            ("object_samples", n.object_samples),
+        ] {
+            if v > 10_000_000 {
+                return Err(format!("network.{name} must be at most 10000000, got {v}"));
+            }
+        }
+        let i = &self.init;
+        for (name, v) in [
+            ("min_keypoint_conf", i.min_keypoint_conf),
+            ("reinit_cost_ratio", i.reinit_cost_ratio),
+            ("reinit_quality", i.reinit_quality),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("init.{name} must be finite and >= 0, got {v}"));
+            }
+        }
         if self.init.hypothesis_iters == 0 {
             return Err("init.hypothesis_iters must be >= 1".into());
         }

@@ -26,6 +26,7 @@ pub mod model;
 pub mod params;
 pub mod prior;
 pub mod robust;
+pub mod sanity;
 pub mod solver;
 pub mod terms;
 pub mod track;

@@ -18,7 +18,9 @@ pub enum Loss {
         delta: f64,
     },
     /// Geman–McClure with scale `sigma`: `ρ(s) = σ² s / (s + σ²)`, which saturates at `σ²`
-    /// (outliers far beyond σ stop pulling).
+    /// (outliers far beyond σ stop pulling). Written `geman_mcclure` (as the docs and
+    /// `--print-config` spell it); serde's own `geman_mc_clure` is accepted on read.
+    #[serde(rename = "geman_mcclure", alias = "geman_mc_clure")]
     GemanMcClure {
         /// Scale σ > 0 (residual units).
         sigma: f64,

@@ -149,6 +149,13 @@ pub struct SeqSummary {
     pub resumed: usize,
     /// Frames fitted with missing inputs (`partial`).
     pub partial: usize,
+    /// The `partial` frames of this run with their reasons (`; `-joined).
+    #[serde(default)]
+    pub partial_frames: Vec<(String, String)>,
+    /// Frames of this run whose result is implausible (`suspect`, see [`crate::sanity`]), with
+    /// the reasons.
+    #[serde(default)]
+    pub suspect: Vec<(String, String)>,
     /// Frames that failed, with the reason.
     pub failed: Vec<(String, String)>,
     /// Wall time spent fitting in this run (seconds).
@@ -158,12 +165,16 @@ pub struct SeqSummary {
 /// The per-frame record written to `fit_info.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitInfo {
-    /// `ok`, `partial` or `failed`.
+    /// `ok`, `partial` (inputs missing, corrupt or degenerate: see `input_errors`), `suspect`
+    /// (the result is implausible: see `problems`) or `failed`.
     pub status: String,
     /// Method name.
     pub method: String,
     /// Problems reading the inputs (missing files, corrupt images), by file.
     pub input_errors: Vec<String>,
+    /// Why the result is implausible ([`crate::sanity::check`]); empty for a plausible fit.
+    #[serde(default)]
+    pub problems: Vec<String>,
     /// The fit (state, flags, energies).
     pub fit: FrameFit,
 }
@@ -258,8 +269,8 @@ pub fn load_input(
                 };
                 input.person = f(&l.person);
                 input.object = f(&l.object);
-                errors.extend(l.missing_cameras.iter().map(|(k, f)| format!("k{k}: missing {f}")));
-                missing.extend(l.missing_cameras.iter().map(|(k, _)| *k));
+                errors.extend(l.problems());
+                missing.extend(l.skipped_cameras());
             }
             Err(e) => errors.push(e.to_string()),
         }
@@ -275,6 +286,27 @@ pub fn load_input(
         input.views.push(View { camera: v.camera.clone(), keypoints });
     }
     (input, errors)
+}
+
+/// The [`crate::sanity::check`] reasons of a fit: the posed body against the person cloud and
+/// the placed object against the object cloud, both against the frame's cameras.
+fn plausibility(
+    body: &Body,
+    object: Option<&ObjectShape>,
+    fit: &FrameFit,
+    input: &FrameInput,
+) -> Result<Vec<String>> {
+    let params = to_params(body, &fit.body)?;
+    let posed =
+        body.forward(&params).map_err(|e| FitError::Invalid(format!("body forward: {e}")))?;
+    let mut out = crate::sanity::check("body", &posed.vertices, &input.person, &input.views);
+    if let Some(obj) = object {
+        let st = fit.state();
+        let m = obj.mesh(&st.obj_rot, &st.obj_trans);
+        let v: Vec<[f64; 3]> = m.vertices.iter().map(|p| p.map(|x| x as f64)).collect();
+        out.extend(crate::sanity::check("object", &v, &input.object, &input.views));
+    }
+    Ok(out)
 }
 
 /// Tracks one sequence (frames in order, resumable) and writes its npz files.
@@ -359,9 +391,21 @@ pub fn track_sequence(
         let warm = if opts.cfg.init.warm_start { prev.as_ref() } else { None };
         match fitter.fit(&input, warm) {
             Ok(fit) => {
-                let status = fit.status.summary().to_string();
+                let problems = plausibility(body, object.as_deref(), &fit, &input)?;
+                let status = if !problems.is_empty() {
+                    summary.suspect.push((name.clone(), problems.join("; ")));
+                    "suspect".to_string()
+                } else if fit.status.summary() == "partial" || !input_errors.is_empty() {
+                    let mut why = fit.status.flags.clone();
+                    why.extend(input_errors.iter().cloned());
+                    summary.partial_frames.push((name.clone(), why.join("; ")));
+                    "partial".to_string()
+                } else {
+                    "ok".to_string()
+                };
                 summary.partial += usize::from(status == "partial");
-                let info = FitInfo { status, method: method.to_string(), input_errors, fit };
+                let info =
+                    FitInfo { status, method: method.to_string(), input_errors, problems, fit };
                 write_frame(&paths, body, object.as_deref(), &info)?;
                 summary.fitted += 1;
                 fits.push((name.clone(), info.fit.clone()));

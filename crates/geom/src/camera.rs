@@ -9,8 +9,9 @@ mod json;
 mod rays;
 
 pub use json::{
-    calibration_json, config_json, parse_calibration_json, parse_config_json,
-    read_calibration_json, read_config_json, write_calibration_json, write_config_json,
+    MAX_CAMERA_DISTANCE_M, MAX_RADIAL_COEFF, MAX_TANGENTIAL_COEFF, calibration_json,
+    check_plausible, config_json, parse_calibration_json, parse_config_json, read_calibration_json,
+    read_config_json, write_calibration_json, write_config_json,
 };
 pub use rays::RayTable;
 

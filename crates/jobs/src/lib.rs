@@ -4,10 +4,25 @@
 //! - [`atomic_write`]: write a file through a temporary sibling and a rename, so a killed run never
 //!   leaves a half-written output behind and a rerun can trust every file that exists;
 //! - [`Shard`]: split a list of work items over cluster array jobs (`--shard i/n`, Slurm, Kubernetes);
-//! - [`progress`]: an `indicatif` progress bar with the project's style that stays quiet when not on a terminal.
+//! - [`progress`]: an `indicatif` progress bar with the project's style that stays quiet when not on a terminal;
+//! - [`stale`]: finding and removing the temporary files a killed run left behind.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+pub mod stale;
+
+/// FNV-1a 64-bit hash of `bytes`, as 16 hex digits: a stable content checksum for records,
+/// fingerprints and weights sidecars (not cryptographic; any single changed byte changes it,
+/// since every step of the hash is a bijection of its state).
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
 
 /// Errors of this crate.
 #[derive(Debug, thiserror::Error)]

@@ -25,6 +25,14 @@ pub fn config() -> Result<NetConfig> {
 /// A [`Predictor`] with the shipped weights, on the CPU (`flex`) backend.
 pub fn predictor() -> Result<Predictor> {
     let config = config()?;
+    let want = serde_json::from_str::<serde_json::Value>(CONFIG)
+        .ok()
+        .and_then(|v| v.get(weights::CHECKSUM_KEY)?.as_str().map(str::to_string));
+    weights::verify(
+        std::path::Path::new("crates/net/assets/lite.bpk (embedded)"),
+        WEIGHTS,
+        want.as_deref(),
+    )?;
     let net = weights::from_bytes(WEIGHTS.to_vec(), &config, &Device::flex()).map_err(|msg| {
         NetError::Weights { path: "crates/net/assets/lite.bpk (embedded)".into(), msg }
     })?;

@@ -9,8 +9,18 @@ use std::path::Path;
 use crate::array::NdArray;
 use crate::error::{Error, Result};
 
-/// Largest single entry this reader inflates (4 GiB), a guard against zip bombs.
-pub const MAX_ENTRY_BYTES: u64 = 1 << 32;
+/// Largest single entry this reader inflates (256 MiB; SMPL-X's largest array, `posedirs`, is
+/// about 120 MB), a guard against zip bombs. Checked against the entry's declared size before
+/// anything is inflated, and again while inflating (a lying header cannot get past it).
+pub const MAX_ENTRY_BYTES: u64 = 1 << 28;
+
+/// Most bytes one [`NpzReader`] inflates over all entries of its archive (512 MiB), so
+/// many entries just under [`MAX_ENTRY_BYTES`] cannot add up to an abort either.
+pub const MAX_TOTAL_BYTES: u64 = 1 << 29;
+
+/// Highest inflated/compressed size ratio accepted for a deflated entry. Deflate cannot exceed
+/// about 1032:1; a header that claims more is corrupt or a bomb, refused before inflating.
+pub const MAX_DEFLATE_RATIO: u64 = 1032;
 
 trait ReadSeek: Read + Seek {}
 impl<T: Read + Seek> ReadSeek for T {}
@@ -20,6 +30,8 @@ impl<T: Read + Seek> ReadSeek for T {}
 pub struct NpzReader {
     archive: zip::ZipArchive<Box<dyn ReadSeek>>,
     name: String,
+    /// Bytes inflated so far by this reader, over its lifetime (at most [`MAX_TOTAL_BYTES`]).
+    inflated: u64,
 }
 
 impl std::fmt::Debug for NpzReader {
@@ -46,7 +58,7 @@ impl NpzReader {
     fn from_reader(reader: Box<dyn ReadSeek>, name: String) -> Result<NpzReader> {
         let archive = zip::ZipArchive::new(reader)
             .map_err(|e| Error::Zip(e.to_string()).context(name.clone()))?;
-        Ok(NpzReader { archive, name })
+        Ok(NpzReader { archive, name, inflated: 0 })
     }
 
     /// The array keys, in archive order (entry names without `.npy`).
@@ -78,8 +90,25 @@ impl NpzReader {
     fn entry_bytes(&mut self, index: usize) -> Result<Vec<u8>> {
         let entry = self.archive.by_index(index).map_err(|e| Error::Zip(e.to_string()))?;
         let declared = entry.size();
+        let compressed = entry.compressed_size();
         if declared > MAX_ENTRY_BYTES {
-            return Err(Error::Zip(format!("entry of {declared} bytes exceeds the limit")));
+            return Err(Error::Zip(format!(
+                "entry declares {declared} bytes, over the limit of {MAX_ENTRY_BYTES}"
+            )));
+        }
+        let stored = entry.compression() == zip::CompressionMethod::Stored;
+        if (stored && declared != compressed)
+            || (!stored && declared > compressed.saturating_mul(MAX_DEFLATE_RATIO) + 1024)
+        {
+            return Err(Error::Zip(format!(
+                "entry declares {declared} bytes from {compressed} compressed bytes: \
+                 corrupt header or zip bomb"
+            )));
+        }
+        if self.inflated + declared > MAX_TOTAL_BYTES {
+            return Err(Error::Zip(format!(
+                "archive inflates to more than {MAX_TOTAL_BYTES} bytes in all: refused"
+            )));
         }
         let mut bytes = Vec::with_capacity(declared.min(1 << 26) as usize);
         entry
@@ -92,6 +121,7 @@ impl NpzReader {
                 bytes.len()
             )));
         }
+        self.inflated += declared;
         Ok(bytes)
     }
 

@@ -248,8 +248,24 @@ pub struct CscMatrix {
     pub source: SparseFormat,
 }
 
-/// Most elements [`CscMatrix::to_dense`] will allocate (2²⁸ `f64`, 2 GiB).
-pub const MAX_DENSE_ELEMENTS: usize = 1 << 28;
+/// Most elements [`CscMatrix::to_dense`] will allocate (2²⁵ `f64`, 256 MiB; SMPL-X's largest
+/// sparse matrix, its joint regressor, has 55 × 10,475 ≈ 0.6 million).
+pub const MAX_DENSE_ELEMENTS: usize = 1 << 25;
+
+/// Largest row or column count a sparse matrix may declare (2²⁴ ≈ 16.8 million). A declared
+/// shape sizes the column offsets before any entry is read, so it is checked first: a damaged
+/// `_shape` of `(24, 1e11)` would otherwise allocate 800 GB.
+pub const MAX_SPARSE_DIM: usize = 1 << 24;
+
+fn check_sparse_dims(nrows: usize, ncols: usize) -> Result<()> {
+    if nrows > MAX_SPARSE_DIM || ncols > MAX_SPARSE_DIM {
+        return Err(Error::Format(format!(
+            "sparse matrix: declared shape ({nrows}, {ncols}) exceeds the limit of \
+             {MAX_SPARSE_DIM} rows or columns (field `_shape`)"
+        )));
+    }
+    Ok(())
+}
 
 impl CscMatrix {
     /// Builds a matrix from CSC arrays, validating offsets and indices.
@@ -261,6 +277,7 @@ impl CscMatrix {
         values: Vec<f64>,
     ) -> Result<CscMatrix> {
         let bad = |m: String| Err(Error::Format(format!("sparse matrix: {m}")));
+        check_sparse_dims(nrows, ncols)?;
         if col_ptr.len() != ncols + 1 {
             return bad(format!("indptr has {} entries for {} columns", col_ptr.len(), ncols));
         }
@@ -287,6 +304,7 @@ impl CscMatrix {
         cols: &[usize],
         vals: &[f64],
     ) -> Result<CscMatrix> {
+        check_sparse_dims(nrows, ncols)?;
         if rows.len() != cols.len() || rows.len() != vals.len() {
             return Err(Error::Format(format!(
                 "sparse matrix: {} rows, {} cols, {} values in triplets",
@@ -366,8 +384,14 @@ mod tests {
         assert!(CscMatrix::new(2, 2, vec![0, 2, 1], vec![0], vec![1.0]).is_err());
         assert!(CscMatrix::new(2, 2, vec![0, 1, 1], vec![5], vec![1.0]).is_err());
         assert!(CscMatrix::from_triplets(2, 2, &[0], &[2], &[1.0]).is_err());
-        let huge = CscMatrix::new(usize::MAX / 2, 4, vec![0; 5], vec![], vec![]).unwrap();
-        assert!(huge.to_dense().is_err());
+        assert!(CscMatrix::new(usize::MAX / 2, 4, vec![0; 5], vec![], vec![]).is_err());
+        let big = CscMatrix::new(MAX_SPARSE_DIM, MAX_SPARSE_DIM, vec![0; 1], vec![], vec![]);
+        assert!(big.is_err(), "indptr length is checked against the columns");
+        let wide = CscMatrix::new(MAX_SPARSE_DIM, 4, vec![0; 5], vec![], vec![]).unwrap();
+        assert!(wide.to_dense().is_err(), "2^24 x 4 is over the dense limit");
+        // The declared shape is refused before the column offsets are allocated.
+        let e = CscMatrix::from_triplets(24, 100_000_000_000, &[0], &[0], &[1.0]).unwrap_err();
+        assert!(e.to_string().contains("_shape"), "{e}");
     }
 
     #[test]

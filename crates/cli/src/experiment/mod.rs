@@ -103,14 +103,7 @@ pub struct Setup {
 }
 
 /// FNV-1a 64-bit hash, hex: a stable checksum for fingerprints (not cryptographic).
-pub fn fnv1a_hex(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
+pub use behave_jobs::fnv1a_hex;
 
 impl Setup {
     fn fingerprint(&self, row: &rows::Row, cfg: &FitConfig) -> anyhow::Result<Fingerprint> {

@@ -14,6 +14,17 @@ use crate::transform::Rigid;
 /// Largest accepted `|RᵀR − I|` entry and `|det R − 1|` for a `config.json` rotation.
 const ORTHO_TOL: f64 = 1e-4;
 
+/// Largest accepted camera distance from the world origin (the k1 camera), metres: a capture
+/// room. A translation written in millimetres, or a damaged one, is far outside it.
+pub const MAX_CAMERA_DISTANCE_M: f64 = 20.0;
+
+/// Largest accepted `|k1..k6|` of the OpenCV rational distortion model. Real lenses (the Azure
+/// Kinect colour camera: `|k| < 3`) stay far below; `k1 = 1e6` is a damaged file.
+pub const MAX_RADIAL_COEFF: f64 = 50.0;
+
+/// Largest accepted `|p1|`, `|p2|` (tangential distortion; real lenses: below 0.01).
+pub const MAX_TANGENTIAL_COEFF: f64 = 0.5;
+
 fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| GeomError::io(path, e))
 }
@@ -100,9 +111,24 @@ fn number(obj: &Value, key: &str, field: &str, name: &Path) -> Result<f64> {
 /// Parses the text of a `{"rotation": [9, row-major], "translation": [3]}` object (camera → world,
 /// metres). `name` is the file name used in errors. Errors name the field: missing, wrong length,
 /// non-numeric or non-finite entries, or a rotation that is not orthonormal with det +1 (tolerance 1e-4).
+///
+/// The translation must lie within [`MAX_CAMERA_DISTANCE_M`] of the origin (metres; a file in
+/// millimetres is refused, naming `translation`).
 pub fn parse_config_json(text: &str, name: &Path) -> Result<Rigid> {
     let v = parse_json(text, name)?;
-    rigid_from_value(&v, "", name)
+    let t = rigid_from_value(&v, "", name)?;
+    let d = t.t.norm();
+    if d > MAX_CAMERA_DISTANCE_M {
+        return Err(GeomError::field(
+            name,
+            "translation",
+            format!(
+                "camera {d:.3e} m from the world origin (at most {MAX_CAMERA_DISTANCE_M} m, a \
+                 capture room; is it in millimetres?)"
+            ),
+        ));
+    }
+    Ok(t)
 }
 
 fn rigid_from_value(v: &Value, prefix: &str, name: &Path) -> Result<Rigid> {
@@ -225,7 +251,70 @@ pub fn parse_calibration_json(text: &str, name: &Path) -> Result<Intrinsics> {
             ),
         ));
     }
-    Ok(Intrinsics { width, height, fx, fy, cx, cy, dist })
+    let k = Intrinsics { width, height, fx, fy, cx, cy, dist };
+    check_plausible(&k, name)?;
+    Ok(k)
+}
+
+/// Checks that intrinsics describe a real camera: principal point inside the image, focal
+/// lengths between 0.05× and 20× the width, distortion coefficients within
+/// [`MAX_RADIAL_COEFF`] / [`MAX_TANGENTIAL_COEFF`], and a lens model that is invertible at the
+/// image corners with a radial scale between 0.25 and 4 there. Errors name the field.
+pub fn check_plausible(k: &Intrinsics, name: &Path) -> Result<()> {
+    let (w, h) = (k.width as f64, k.height as f64);
+    for (key, c, size) in [("cx", k.cx, w), ("cy", k.cy, h)] {
+        if !(0.0..=size).contains(&c) {
+            return Err(GeomError::field(
+                name,
+                format!("color.{key}"),
+                format!("principal point {c} outside the image (0..{size})"),
+            ));
+        }
+    }
+    for (key, f) in [("fx", k.fx), ("fy", k.fy)] {
+        if !(0.05 * w..=20.0 * w).contains(&f) {
+            return Err(GeomError::field(
+                name,
+                format!("color.{key}"),
+                format!("focal length {f} px is implausible for a {w}-pixel-wide image"),
+            ));
+        }
+    }
+    const NAMES: [&str; 8] = ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"];
+    for (i, (&d, n)) in k.dist.iter().zip(NAMES).enumerate() {
+        let max = if i == 2 || i == 3 { MAX_TANGENTIAL_COEFF } else { MAX_RADIAL_COEFF };
+        if d.abs() > max {
+            return Err(GeomError::field(
+                name,
+                "color.opencv",
+                format!(
+                    "distortion {n} = {d} (entry {}) is beyond a real lens (|{n}| ≤ {max})",
+                    i + 4
+                ),
+            ));
+        }
+    }
+    if !k.is_pinhole() {
+        for (u, v) in [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)] {
+            let xd = [(u - k.cx) / k.fx, (v - k.cy) / k.fy];
+            let rd = (xd[0] * xd[0] + xd[1] * xd[1]).sqrt();
+            if rd < 1e-9 {
+                continue;
+            }
+            let scale = k.undistort(xd).map(|x| rd / (x[0] * x[0] + x[1] * x[1]).sqrt().max(1e-12));
+            if !scale.is_some_and(|s| (0.25..=4.0).contains(&s)) {
+                return Err(GeomError::field(
+                    name,
+                    "color.opencv",
+                    format!(
+                        "the distortion model is not invertible or scales by {scale:?} at the \
+                         image corner ({u}, {v}); a real lens stays within 0.25..4"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Reads the colour intrinsics of a BEHAVE `calibration.json` (see [`parse_calibration_json`]).

@@ -3,10 +3,10 @@
 
 use std::collections::HashMap;
 
-use super::MAX_DEPTH;
 use super::globals::Global;
 use super::text;
 use super::vm::{H, Obj};
+use super::{MAX_DEPTH, MAX_OBJECTS};
 use crate::array::{ArrayData, NdArray};
 use crate::error::{Error, Result};
 use crate::value::{CscMatrix, SparseFormat, Value};
@@ -19,6 +19,9 @@ struct Converter<'a> {
     visiting: Vec<bool>,
     /// Remaining output budget (node count plus array bytes / 8).
     budget: u64,
+    /// Remaining number of output nodes ([`super::MAX_OBJECTS`] at most), so a tree of many
+    /// small values cannot exhaust memory even when the byte budget allows it.
+    nodes: usize,
 }
 
 /// Converts the object `root`; `input_len` sizes the budget against shared-reference bombs.
@@ -35,6 +38,7 @@ pub(super) fn to_value(arena: &mut [Obj], root: H, input_len: usize) -> Result<V
         moved,
         visiting: vec![false; arena.len()],
         budget: 16 * input_len as u64 + (1 << 20),
+        nodes: super::MAX_OBJECTS,
     };
     c.value(root, 0)
 }
@@ -59,6 +63,9 @@ impl<'a> Converter<'a> {
             return Err(fail("recursive (self-referencing) structure"));
         }
         self.charge(1)?;
+        self.nodes = self.nodes.checked_sub(1).ok_or_else(|| {
+            fail(format!("more than {} values: too large for a model or fit file", MAX_OBJECTS))
+        })?;
         self.visiting[h] = true;
         let out = self.value_inner(h, depth);
         self.visiting[h] = false;

@@ -27,10 +27,16 @@ pub use writer::{dump_arrays, dumps};
 /// Deepest container nesting [`load`] converts (deeper input is rejected, not overflowed).
 pub const MAX_DEPTH: usize = 256;
 
+/// Most Python objects one [`load`] builds (2²² ≈ 4.2 million; about 250 MB of bookkeeping).
+/// Real model and fit pickles hold a few thousand (their arrays are single objects); a larger
+/// count is a damaged or hostile file, refused before it can exhaust memory.
+pub const MAX_OBJECTS: usize = 1 << 22;
+
 /// Parses a pickle into a [`Value`]. Bytes after the `STOP` opcode are ignored, as Python does.
 ///
 /// Errors: truncated/corrupt data, unknown opcodes, globals outside the allow-list (named),
-/// persistent ids, out-of-band buffers, nesting deeper than [`MAX_DEPTH`], or shared references
+/// persistent ids, out-of-band buffers, nesting deeper than [`MAX_DEPTH`], more than [`MAX_OBJECTS`]
+/// objects, or shared references
 /// that would expand to far more data than the input holds.
 pub fn load(bytes: &[u8]) -> Result<Value> {
     vm::run(bytes)

@@ -65,6 +65,8 @@ pub(super) struct Machine<'a> {
     stack: Vec<H>,
     marks: Vec<usize>,
     memo: HashMap<u64, H>,
+    /// Set when [`Machine::alloc`] hit [`super::MAX_OBJECTS`].
+    overflow: bool,
 }
 
 /// Runs the machine over `data` and converts the result.
@@ -77,6 +79,7 @@ pub(super) fn run(data: &[u8]) -> Result<Value> {
         stack: Vec::new(),
         marks: Vec::new(),
         memo: HashMap::new(),
+        overflow: false,
     };
     let root = m.execute()?;
     super::convert::to_value(&mut m.arena, root, data.len())
@@ -132,8 +135,14 @@ impl<'a> Machine<'a> {
         std::str::from_utf8(l).map_err(|_| self.err("text line is not UTF-8"))
     }
 
-    /// Adds an object to the arena.
+    /// Adds an object to the arena. Past [`super::MAX_OBJECTS`] objects the slot is not stored
+    /// and the run stops at the next opcode (see `execute`), so memory stays bounded.
     pub fn alloc(&mut self, obj: Obj) -> H {
+        if self.arena.len() >= super::MAX_OBJECTS {
+            self.overflow = true;
+            // Handle 0 exists (the limit is > 0); the result is discarded with the error.
+            return 0;
+        }
         self.arena.push(obj);
         self.arena.len() - 1
     }
@@ -229,6 +238,18 @@ impl<'a> Machine<'a> {
 
     fn execute(&mut self) -> Result<H> {
         loop {
+            if self.overflow {
+                return Err(self.err(format!(
+                    "more than {} objects: too large for a model or fit file",
+                    super::MAX_OBJECTS
+                )));
+            }
+            if self.stack.len() > super::MAX_OBJECTS || self.memo.len() > super::MAX_OBJECTS {
+                return Err(self.err(format!(
+                    "stack or memo beyond {} entries: too large for a model or fit file",
+                    super::MAX_OBJECTS
+                )));
+            }
             self.op_start = self.pos;
             let op = self.u8()?;
             match op {
