@@ -4,7 +4,7 @@
 //! `<U` / `|S` npy payloads itself and builds the zip container with the `zip` crate.
 
 use std::collections::BTreeMap;
-use std::io::{Cursor, Read, Write};
+use std::io::{Cursor, Write};
 use std::path::Path;
 
 use behave_pyio::{NdArray, Value};
@@ -186,18 +186,16 @@ pub fn read(path: &Path) -> Result<BTreeMap<String, NpzEntry>> {
 
 /// Reads every entry of in-memory `.npz` bytes; `path` names the file in errors.
 pub fn read_bytes(path: &Path, bytes: &[u8]) -> Result<BTreeMap<String, NpzEntry>> {
-    let mut zip = zip::ZipArchive::new(Cursor::new(bytes))
-        .map_err(|e| DataError::field(path, "<zip>", e.to_string()))?;
+    // The archive reader of behave-pyio checks every entry's declared size, compression ratio
+    // and the archive's total before inflating (zip bombs), so nothing here allocates from a
+    // declared size.
+    let mut zip =
+        behave_pyio::npz::NpzReader::from_bytes(bytes.to_vec(), &path.display().to_string())
+            .map_err(|e| DataError::field(path, "<zip>", e.to_string()))?;
     let mut out = BTreeMap::new();
-    for i in 0..zip.len() {
-        let mut f = zip.by_index(i).map_err(|e| DataError::field(path, "<zip>", e.to_string()))?;
-        let name = f.name().to_string();
-        let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
-        if f.size() > behave_pyio::npz::MAX_ENTRY_BYTES {
-            return Err(DataError::field(path, key, "entry too large"));
-        }
-        let mut buf = Vec::with_capacity(f.size() as usize);
-        f.read_to_end(&mut buf).map_err(|e| DataError::field(path, key.clone(), e.to_string()))?;
+    for key in zip.keys() {
+        let buf =
+            zip.read_raw(&key).map_err(|e| DataError::field(path, key.clone(), e.to_string()))?;
         let entry = match decode_string_npy(&buf) {
             Some(Ok(e)) => e,
             Some(Err(msg)) => return Err(DataError::field(path, key, msg)),

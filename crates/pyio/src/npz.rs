@@ -87,6 +87,21 @@ impl NpzReader {
         crate::npy::from_bytes(&bytes).map_err(|e| e.context(ctx()))
     }
 
+    /// The raw (inflated) bytes of entry `key` (`key.npy` or `key`), with the same size, ratio
+    /// and total limits as [`NpzReader::read`]; for callers that decode entries themselves.
+    pub fn read_raw(&mut self, key: &str) -> Result<Vec<u8>> {
+        let name = self.name.clone();
+        let ctx = || format!("{name}: key `{key}`");
+        let index = self
+            .archive
+            .index_for_name(&format!("{key}.npy"))
+            .or_else(|| self.archive.index_for_name(key));
+        let Some(index) = index else {
+            return Err(Error::Format("missing".into()).context(ctx()));
+        };
+        self.entry_bytes(index).map_err(|e| e.context(ctx()))
+    }
+
     fn entry_bytes(&mut self, index: usize) -> Result<Vec<u8>> {
         let entry = self.archive.by_index(index).map_err(|e| Error::Zip(e.to_string()))?;
         let declared = entry.size();

@@ -53,9 +53,13 @@ fn argument_bounds() {
             &["eval", "--pred", "x", "--chamfer-samples", "100000000000"],
             "--chamfer-samples",
         ),
-        ("train --points 0", &["train", "x", "--points", "0"], "--points"),
-        ("predict --points 1e9", &["predict", "x", "--points", "1000000000"], "--points"),
-        ("train --lr nan", &["train", "x", "--lr", "nan"], "--lr"),
+        ("train --points 0", &["train", "--data", "x", "--out", "o", "--points", "0"], "--points"),
+        (
+            "predict --points 1e9",
+            &["predict", "x", "--seq", "s", "--out", "o", "--points", "1000000000"],
+            "--points",
+        ),
+        ("train --lr nan", &["train", "--data", "x", "--out", "o", "--lr", "nan"], "--lr"),
     ];
     for (name, args, needle) in cases {
         c.check(name, &dir, args, Exit::Fail, &[needle]);
@@ -89,7 +93,7 @@ fn fit_configs() {
         "weight = nan",
         "[terms.scan_to_body]\nweight = nan\n",
         Exit::Fail,
-        &["terms.scan_to_body.weight"],
+        &["terms.scan_to_body", "weight___nan.toml"],
     );
     case(
         &mut c,

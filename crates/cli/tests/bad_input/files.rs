@@ -283,7 +283,8 @@ fn calibrations() {
         n.extend(needles);
         c.check(name, &dir, &["info", "--deep", cap.r()], Exit::Fail, &n);
     };
-    let cfg = |c: &Cap| c.config(1);
+    // Kinect 0: kinect 1 is the world origin, its translation is zero.
+    let cfg = |c: &Cap| c.config(0);
     let cal = |c: &Cap| c.intrinsics(1, "calibration.json");
     case("translation 1e30", &cfg, &|v| v["translation"][0] = 1e30.into(), &["translation"]);
     case(

@@ -165,7 +165,7 @@ fn track_tells_the_truth() {
     // Extrinsics in millimetres: the sequence fails naming the file and field (it used to
     // give bodies kilometres away, reported `ok`).
     let cap = Cap::new(&dir, "mm");
-    edit_json(&cap.config(1), |v| {
+    edit_json(&cap.config(0), |v| {
         for i in 0..3 {
             let x = v["translation"][i].as_f64().unwrap();
             v["translation"][i] = (x * 1000.0 + 1.0).into();

@@ -301,7 +301,12 @@ pub fn check_plausible(k: &Intrinsics, name: &Path) -> Result<()> {
             if rd < 1e-9 {
                 continue;
             }
-            let scale = k.undistort(xd).map(|x| rd / (x[0] * x[0] + x[1] * x[1]).sqrt().max(1e-12));
+            // The undistorted point must lie on the same side of the centre (a lens that maps
+            // a ray to the opposite side, as k1 = -40 does, has folded over).
+            let scale = k
+                .undistort(xd)
+                .filter(|x| x[0] * xd[0] + x[1] * xd[1] > 0.0)
+                .map(|x| rd / (x[0] * x[0] + x[1] * x[1]).sqrt().max(1e-12));
             if !scale.is_some_and(|s| (0.25..=4.0).contains(&s)) {
                 return Err(GeomError::field(
                     name,
