@@ -218,9 +218,10 @@ fn ray_table_file_is_used_when_present() {
     let _fx = common::build(dir.path(), 32, 24);
     let cap = Capture::open(dir.path()).unwrap();
     let seq = cap.sequence(common::SEQ).unwrap();
-    // A table from other intrinsics (a shifted principal point) must be the one used.
+    // A table from slightly different intrinsics (principal point 0.2 px off, within the
+    // consistency tolerance) must be the one used.
     let mut k = behave_geom::Intrinsics::behave_k1().scaled(32, 24);
-    k.cx += 3.0;
+    k.cx += 0.2;
     let table = behave_geom::RayTable::from_intrinsics(&k);
     behave_data::write::write_ray_table(dir.path(), 2, &table).unwrap();
     let cal = seq.calibration().unwrap();
@@ -234,6 +235,19 @@ fn ray_table_file_is_used_when_present() {
     behave_data::write::write_ray_table(dir.path(), 3, &small).unwrap();
     let e = seq.calibration().unwrap_err().to_string();
     assert!(e.contains("pointcloud_table.npy") && e.contains("shape"), "{e}");
+    // A table of another camera (principal point 3 px off, 0.2 in normalised units) or in
+    // other units (x1000) is an error naming the file and field.
+    for bad in [3.0, 0.0] {
+        let mut k = behave_geom::Intrinsics::behave_k1().scaled(32, 24);
+        k.cx += bad;
+        let mut t = behave_geom::RayTable::from_intrinsics(&k);
+        if bad == 0.0 {
+            t.rays.iter_mut().for_each(|r| *r = [r[0] * 1000.0, r[1] * 1000.0]);
+        }
+        behave_data::write::write_ray_table(dir.path(), 3, &t).unwrap();
+        let e = seq.calibration().unwrap_err().to_string();
+        assert!(e.contains("pointcloud_table.npy") && e.contains("rays"), "{e}");
+    }
 }
 
 #[test]
@@ -245,7 +259,8 @@ fn missing_camera_corrupt_image_and_empty_masks() {
     let [a, b, c] = common::FRAMES.map(|n| seq.frame(n));
     // Frame a: camera 3's depth is missing → warning, lifted from the other three views.
     std::fs::remove_file(a.depth_path(3)).unwrap();
-    // Frame b: a corrupt colour image → that frame fails, naming the file.
+    // Frame b: a corrupt colour image → that camera is skipped like a missing one (the frame is
+    // lifted from the other three views), with a warning naming the file.
     std::fs::write(b.color_path(1), b"\xff\xd8\xff not really a jpeg").unwrap();
     // Frame c: empty masks everywhere → empty clouds, flagged.
     for kk in 0..4u32 {
@@ -258,10 +273,15 @@ fn missing_camera_corrupt_image_and_empty_masks() {
     let opts = batch::lift_options_for(&cap, &seq, &LiftOptions::default());
     let s: BatchSummary =
         batch::lift_sequence(&seq, &seq.frame_list(), &opts, false, &no_tick).unwrap();
-    assert_eq!(s.done, 2, "{s:?}");
-    assert_eq!(s.failed.len(), 1);
-    assert!(s.failed[0].frame.ends_with("t0003.033"));
-    assert!(s.failed[0].error.contains("k1.color.jpg"), "{}", s.failed[0].error);
+    assert_eq!(s.done, 3, "{s:?}");
+    assert!(s.failed.is_empty(), "{s:?}");
+    assert!(
+        s.warnings.iter().any(|w| w.contains("t0003.033")
+            && w.contains("k1: skipped")
+            && w.contains("k1.color.jpg")),
+        "{:?}",
+        s.warnings
+    );
     assert!(
         s.warnings
             .iter()
@@ -272,7 +292,7 @@ fn missing_camera_corrupt_image_and_empty_masks() {
     assert!(s.warnings.iter().any(|w| w.contains("t0004.000") && w.contains("empty person cloud")));
     check_cloud_on(&a.paths.person_cloud(), &fx.person, 300);
     assert_eq!(behave_data::report::ply_vertex_count(&c.paths.person_cloud()), Some(0));
-    assert!(!b.paths.person_cloud().exists());
+    check_cloud_on(&b.paths.person_cloud(), &fx.person, 300);
     // behave info --deep: the missing depth, the corrupt colour image, empty masks and clouds.
     let rep = behave_data::report::capture_report(&cap, Some(common::SEQ), true, &no_tick);
     let s = &rep.sequences[0];
