@@ -258,8 +258,10 @@ pub fn parse_calibration_json(text: &str, name: &Path) -> Result<Intrinsics> {
 
 /// Checks that intrinsics describe a real camera: principal point inside the image, focal
 /// lengths between 0.05× and 20× the width, distortion coefficients within
-/// [`MAX_RADIAL_COEFF`] / [`MAX_TANGENTIAL_COEFF`], and a lens model that is invertible at the
-/// image corners with a radial scale between 0.25 and 4 there. Errors name the field.
+/// [`MAX_RADIAL_COEFF`] / [`MAX_TANGENTIAL_COEFF`], and a lens model that is invertible, without
+/// folding over, halfway from the centre to each image corner, with a radial scale between 0.25
+/// and 4 there (the corners themselves may lie outside the region a polynomial model was fitted
+/// to). Errors name the field.
 pub fn check_plausible(k: &Intrinsics, name: &Path) -> Result<()> {
     let (w, h) = (k.width as f64, k.height as f64);
     for (key, c, size) in [("cx", k.cx, w), ("cy", k.cy, h)] {
@@ -296,6 +298,7 @@ pub fn check_plausible(k: &Intrinsics, name: &Path) -> Result<()> {
     }
     if !k.is_pinhole() {
         for (u, v) in [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)] {
+            let (u, v) = (0.5 * (u + k.cx), 0.5 * (v + k.cy));
             let xd = [(u - k.cx) / k.fx, (v - k.cy) / k.fy];
             let rd = (xd[0] * xd[0] + xd[1] * xd[1]).sqrt();
             if rd < 1e-9 {
@@ -312,8 +315,8 @@ pub fn check_plausible(k: &Intrinsics, name: &Path) -> Result<()> {
                     name,
                     "color.opencv",
                     format!(
-                        "the distortion model is not invertible or scales by {scale:?} at the \
-                         image corner ({u}, {v}); a real lens stays within 0.25..4"
+                        "the distortion model is not invertible or scales by {scale:?} at pixel \
+                         ({u}, {v}), halfway to an image corner; a real lens stays within 0.25..4"
                     ),
                 ));
             }
