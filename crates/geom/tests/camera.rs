@@ -289,18 +289,19 @@ fn calibration_json_round_trip_and_behave_layout() {
     let path = dir.path().join("calibration.json");
     write_calibration_json(&path, &k).unwrap();
     assert_eq!(read_calibration_json(&path).unwrap(), k);
-    // A hand-written file in BEHAVE's layout with extra keys, Python literals and 8 opencv values.
+    // A hand-written file in BEHAVE's layout with extra keys, Python literals and 8 opencv values
+    // (a mild lens: the calibration check refuses models that fold over within the image).
     let behave = r#"{"color": {"width": 2048, "height": 1536, "fx": 979.784, "fy": 979.84, "cx": 1018.952,
         "cy": 779.486, "codx": 0.0, "cody": 0.0, "metric_radius": NaN,
-        "opencv": [979.784, 979.84, 1018.952, 779.486, 0.5, -2.5, 0.001, -0.0002]},
+        "opencv": [979.784, 979.84, 1018.952, 779.486, 0.1, -0.05, 0.001, -0.0002]},
         "depth": {"width": 640, "height": 576}, "color_to_depth": {"rotation": [1,0,0,0,1,0,0,0,1], "translation": [0,0,0]}}"#;
     let k2 = parse_calibration_json(behave, Path::new("c.json")).unwrap();
-    assert_eq!(k2.dist, [0.5, -2.5, 0.001, -0.0002, 0.0, 0.0, 0.0, 0.0]);
+    assert_eq!(k2.dist, [0.1, -0.05, 0.001, -0.0002, 0.0, 0.0, 0.0, 0.0]);
     assert_eq!((k2.width, k2.fy), (2048, 979.84));
     // 14 OpenCV coefficients with zero thin-prism/tilt terms are accepted.
     let fourteen = behave.replace("-0.0002]", "-0.0002, 0.1, 0.2, 0.3, 0.4, 0, 0, 0, 0, 0, 0]");
     let k3 = parse_calibration_json(&fourteen, Path::new("c.json")).unwrap();
-    assert_eq!(k3.dist, [0.5, -2.5, 0.001, -0.0002, 0.1, 0.2, 0.3, 0.4]);
+    assert_eq!(k3.dist, [0.1, -0.05, 0.001, -0.0002, 0.1, 0.2, 0.3, 0.4]);
 }
 
 #[test]
