@@ -299,9 +299,9 @@ fn calibration_json_round_trip_and_behave_layout() {
     assert_eq!(k2.dist, [0.1, -0.05, 0.001, -0.0002, 0.0, 0.0, 0.0, 0.0]);
     assert_eq!((k2.width, k2.fy), (2048, 979.84));
     // 14 OpenCV coefficients with zero thin-prism/tilt terms are accepted.
-    let fourteen = behave.replace("-0.0002]", "-0.0002, 0.1, 0.2, 0.3, 0.4, 0, 0, 0, 0, 0, 0]");
+    let fourteen = behave.replace("-0.0002]", "-0.0002, 0.01, 0.02, 0.03, 0.04, 0, 0, 0, 0, 0, 0]");
     let k3 = parse_calibration_json(&fourteen, Path::new("c.json")).unwrap();
-    assert_eq!(k3.dist, [0.1, -0.05, 0.001, -0.0002, 0.1, 0.2, 0.3, 0.4]);
+    assert_eq!(k3.dist, [0.1, -0.05, 0.001, -0.0002, 0.01, 0.02, 0.03, 0.04]);
 }
 
 #[test]
