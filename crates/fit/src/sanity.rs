@@ -42,7 +42,8 @@ fn seen_by(p: &Vector3<f64>, views: &[View]) -> usize {
 
 /// The reasons a fit of `what` (`body` / `object`) with mesh vertices `mesh` is implausible
 /// given its input `cloud` and the cameras of the frame (`views`): its centre is not finite,
-/// is seen by fewer than `min(2, views)` cameras, or lies more than [`MAX_CENTRE_OFFSET_M`]
+/// is seen by fewer cameras than the cloud's centre (at most 2 needed; 1 without a cloud), or
+/// lies more than [`MAX_CENTRE_OFFSET_M`]
 /// from the cloud's centre. Empty when plausible (or when there is nothing to compare with).
 pub fn check(what: &str, mesh: &[[f64; 3]], cloud: &[[f64; 3]], views: &[View]) -> Vec<String> {
     let mut out = Vec::new();
@@ -52,11 +53,16 @@ pub fn check(what: &str, mesh: &[[f64; 3]], cloud: &[[f64; 3]], views: &[View]) 
         }
         return out;
     };
-    let need = views.len().min(2);
+    // Seen by at least as many cameras (up to 2) as see the centre of its own input cloud (one
+    // when there is no cloud): a fit where its data is, in view, is never flagged for it.
+    let need = match centre(cloud) {
+        Some(cc) => seen_by(&cc, views).min(2),
+        None => views.len().min(1),
+    };
     let seen = seen_by(&c, views);
     if seen < need {
         out.push(format!(
-            "{what}: fitted at ({:.3e}, {:.3e}, {:.3e}) m, seen by {seen} of {} cameras \\
+            "{what}: fitted at ({:.3e}, {:.3e}, {:.3e}) m, seen by {seen} of {} cameras \
              (outside the cameras' shared view)",
             c.x,
             c.y,
@@ -68,7 +74,7 @@ pub fn check(what: &str, mesh: &[[f64; 3]], cloud: &[[f64; 3]], views: &[View]) 
         let d = (c - cc).norm();
         if d > MAX_CENTRE_OFFSET_M {
             out.push(format!(
-                "{what}: fitted {d:.2} m from the centre of its input cloud \\
+                "{what}: fitted {d:.2} m from the centre of its input cloud \
                  (more than {MAX_CENTRE_OFFSET_M} m)"
             ));
         }

@@ -121,7 +121,8 @@ fn killed_run_resumes_to_identical_outputs_and_bad_frames_are_marked() {
     );
     let info =
         |f: &str| read_info(&out.join(SEQ).join(f).join("person/fit-input/fit_info.json")).unwrap();
-    assert_eq!(info("t0003.000").status, "ok");
+    let i0 = info("t0003.000");
+    assert_eq!(i0.status, "ok", "{:?}", i0.problems);
     let i2 = info("t0005.000");
     assert_eq!(i2.status, "partial");
     assert!(
