@@ -42,6 +42,9 @@ pub struct TrainArgs {
     /// Compute device: `flex` (CPU) or `wgpu` (GPU; needs a build with `--features wgpu`).
     #[arg(long, default_value = "flex")]
     pub device: String,
+    /// Training engine: `fast` (the host engine, CPU) or `burn` (burn's autodiff on `--device`).
+    #[arg(long, default_value = "fast")]
+    pub engine: String,
     /// Steps per epoch (checkpoint, log line and validation after each); default one pass over
     /// the training frames. Runs over thousands of frames use e.g. 500 to checkpoint often.
     #[arg(long)]
@@ -96,6 +99,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     check_run_folder(&a.out, a.resume)?;
     crate::models::check(&a.model)?;
     behave_net::device::by_name(&a.device)?;
+    let engine = behave_net::train::TrainEngine::by_name(&a.engine)?;
     if !(a.max_rotation_deg.is_finite() && (0.0..=180.0).contains(&a.max_rotation_deg)) {
         bail!("--max-rotation-deg {} must be within 0..=180", a.max_rotation_deg);
     }
@@ -196,6 +200,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     cfg.learning_rate = a.lr;
     cfg.seed = a.seed;
     cfg.device = a.device.clone();
+    cfg.engine = engine;
     cfg.steps_per_epoch = a.steps_per_epoch;
     cfg.max_rotation = a.max_rotation_deg.to_radians();
     let per_epoch = cfg.steps_per_epoch.unwrap_or(train_set.len().div_ceil(cfg.batch_size));
