@@ -12,6 +12,8 @@
 //! - [`render`]: overlay primitives (shaded meshes, contours, contacts, headers, mosaics);
 //! - [`view`]: labelled overlay panels of a frame and animated GIF previews of a sequence;
 //! - [`glb`]: a sequence's meshes as one binary glTF file;
+//! - `rrd` (feature `rerun`): a sequence as a rerun recording (cameras, images, keypoints,
+//!   clouds, meshes, contacts per frame);
 //! - [`plot`]: PNG figures of reports (plotters, embedded DejaVu font);
 //! - [`interop`]: export to / import from the CHORE, VisTracker and BEHAVE-challenge layouts.
 //! - [`stats`]: paired significance tests (Wilcoxon signed-rank, bootstrap intervals) between methods.
@@ -26,6 +28,8 @@ pub mod plot;
 pub mod protocol;
 pub mod render;
 pub mod report;
+#[cfg(feature = "rerun")]
+pub mod rrd;
 pub mod stats;
 pub mod view;
 

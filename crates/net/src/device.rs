@@ -11,12 +11,13 @@ pub fn available() -> &'static [&'static str] {
 }
 
 /// The device called `name` (`flex` or `wgpu`); `wgpu` without the feature is an error saying how
-/// to build it.
+/// to build it, and `wgpu` on a machine without a usable adapter (GPU or CPU Vulkan driver) is an
+/// error saying what to install, not a panic at the first tensor.
 pub fn by_name(name: &str) -> Result<Device> {
     match name {
         "flex" | "cpu" => Ok(Device::flex()),
         #[cfg(feature = "wgpu")]
-        "wgpu" | "gpu" => Ok(Device::wgpu(Default::default())),
+        "wgpu" | "gpu" => wgpu(),
         #[cfg(not(feature = "wgpu"))]
         "wgpu" | "gpu" => Err(NetError::Data(
             "this build has no GPU backend: rebuild with `cargo build --release --features wgpu`"
@@ -27,6 +28,24 @@ pub fn by_name(name: &str) -> Result<Device> {
             available().join(", ")
         ))),
     }
+}
+
+/// burn's default wgpu device (the adapter wgpu prefers: a high-power GPU first; a CPU driver such
+/// as Mesa's lavapipe where there is no GPU; `CUBECL_WGPU_DEFAULT_DEVICE` overrides), initialised
+/// once per process: burn's runtime can be initialised only once, so later calls reuse the first
+/// call's outcome.
+#[cfg(feature = "wgpu")]
+fn wgpu() -> Result<Device> {
+    static DEVICE: std::sync::OnceLock<std::result::Result<Device, String>> =
+        std::sync::OnceLock::new();
+    DEVICE.get_or_init(|| Device::wgpu_options().init().map_err(|e| e.to_string())).clone().map_err(
+        |e| {
+            NetError::Data(format!(
+                "no usable wgpu adapter ({e}); without a GPU, a CPU Vulkan driver works (Debian: \
+                 `apt-get install mesa-vulkan-drivers`, Mesa's lavapipe)"
+            ))
+        },
+    )
 }
 
 #[cfg(test)]

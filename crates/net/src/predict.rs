@@ -99,6 +99,13 @@ impl Predictor {
         Ok(Self::with_isa(net.valid(), config, device, Isa::detect()))
     }
 
+    /// Loads weights onto `device` (e.g. `wgpu`, see [`crate::device::by_name`]): the tensor path
+    /// [`Predictor::predict_reference`] then runs there; [`Predictor::predict`] stays on the host.
+    pub fn load_on(path: &Path, expected: Option<&NetConfig>, device: Device) -> Result<Self> {
+        let (net, config) = weights::load(path, expected, &device)?;
+        Ok(Self::with_isa(net.valid(), config, device, Isa::detect()))
+    }
+
     fn with_isa(net: HoiNet, config: NetConfig, device: Device, isa: Isa) -> Self {
         let encoder = net.host_encoder(isa);
         let mut channels = vec![2];
@@ -215,7 +222,8 @@ impl Predictor {
     }
 
     /// The reference: the tensor path ([`HoiNet::encode`], [`HoiNet::point_features`],
-    /// [`HoiNet::decode`] on the `flex` backend) in chunks of [`CHUNK`] points. Slower than
+    /// [`HoiNet::decode`] on the predictor's device: `flex`, or the one of
+    /// [`Predictor::load_on`]) in chunks of [`CHUNK`] points. Slower than
     /// [`Predictor::predict`], which computes the same values.
     pub fn predict_reference(&self, input: &NetInput, world_points: &[[f32; 3]]) -> Predictions {
         let feats = self.net.encode(input.tensor(&self.device));
