@@ -1,5 +1,6 @@
 //! `behave demo`: the README's main job. Simulates a small capture (one test sequence on Date03,
-//! 10 frames, 4 views, 640×480, the simulator's default sensor noise), tracks it with `fit-input`
+//! 10 frames, 4 views, 640×480, the simulator's default sensor noise; `--quick`: 3 frames at
+//! 320×240), tracks it with `fit-input`
 //! (into `<out>/recon`) and with the network-guided `behave` method and the shipped weights (into
 //! `<out>/recon-behave`), evaluates both with the eval crate (BEHAVE protocol), prints the
 //! `fit-input` metrics table and both methods side by side, and draws into `<out>/pictures/`
@@ -28,6 +29,15 @@ pub struct Args {
     /// Random seed (same seed, same output).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// A small smoke run (3 frames at 320×240 instead of 10 at 640×480; same steps and outputs):
+    /// checks that the demo works end to end in seconds; its numbers are not the README's.
+    #[arg(long)]
+    pub quick: bool,
+}
+
+/// The capture of the demo: 10 frames at 640×480, or [`Args::quick`]'s 3 frames at 320×240.
+fn capture_size(quick: bool) -> (usize, u32, u32) {
+    if quick { (3, 320, 240) } else { (10, 640, 480) }
 }
 
 /// Runs the demo.
@@ -38,10 +48,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let recon_behave = args.out.join("recon-behave");
     println!("behave demo (seed {}, output {})", args.seed, args.out.display());
 
-    println!("[1/5] simulating one Date03 test sequence: 10 frames, 4 Kinects, 640x480 ...");
+    let (frames, width, height) = capture_size(args.quick);
+    println!(
+        "[1/5] simulating one Date03 test sequence: {frames} frames, 4 Kinects, {width}x{height}{} ...",
+        if args.quick { " (--quick)" } else { "" }
+    );
     let cfg = behave_synth::SynthConfig {
         sequences: 1,
-        frames: 10,
+        frames,
+        width,
+        height,
         subjects: vec![3],
         objects: vec!["boxmedium".into()],
         seed: args.seed,

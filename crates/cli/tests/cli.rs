@@ -3,6 +3,7 @@
 //! message that says what to do. Tiny captures (2 sequences × 2 frames at 160×120).
 
 mod common;
+mod e2e;
 
 use common::*;
 
