@@ -245,14 +245,14 @@ fn load_is_deterministic_and_corrupt_assets_fail_cleanly() {
     assert!(e.to_string().contains("tiny"));
 }
 
+/// Needs the anny 0.6.2 wheel (not in the repo); run with
+/// `BEHAVE_ANNY_WHEEL=/path/to/anny-0.6.2-py3-none-any.whl cargo test --release -p behave-body
+/// converter_rebuilds -- --ignored`.
 #[test]
-fn converter_rebuilds_from_the_wheel_when_available() {
-    let Some(wheel) = std::env::var_os("BEHAVE_ANNY_WHEEL") else {
-        eprintln!(
-            "skipped: set BEHAVE_ANNY_WHEEL to the anny 0.6.2 wheel to run the converter test"
-        );
-        return;
-    };
+#[ignore = "needs the anny 0.6.2 wheel: set BEHAVE_ANNY_WHEEL and run with --ignored"]
+fn converter_rebuilds_from_the_wheel() {
+    let wheel = std::env::var_os("BEHAVE_ANNY_WHEEL")
+        .expect("set BEHAVE_ANNY_WHEEL to the anny 0.6.2 wheel to run the converter test");
     let dir = tempfile::tempdir().unwrap();
     let opt =
         BuildOptions { num_train: 40, num_test: 10, max_betas: 10, ..BuildOptions::default() };
