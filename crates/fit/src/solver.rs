@@ -213,7 +213,7 @@ fn total(reports: &[TermReport]) -> f64 {
 
 /// Accumulates `H += Σ w JᵀJ`, `g += Σ w Jᵀr` over the free columns (`col_map[i]` = position of
 /// parameter `i` among the free ones, or `usize::MAX`), upper triangle only.
-fn normal_equations(
+pub(crate) fn normal_equations(
     terms: &[Box<dyn Term + '_>],
     res: &[Residuals],
     col_map: &[usize],
