@@ -85,8 +85,12 @@ fn object_translated_by_five_cm() {
     assert!((o.obj_v2v_cm.unaligned.mean - 5.0).abs() < 1e-3, "{o:?}");
     assert!(o.obj_v2v_cm.unaligned.std < 1e-3);
     assert!(o.smpl_v2v_cm.unaligned.mean < 1e-3);
-    // The joint alignment spreads the error over body and object: both non-zero, object below 5 cm.
-    assert!(o.obj_v2v_cm.aligned.mean > 0.01 && o.obj_v2v_cm.aligned.mean < 5.0, "{o:?}");
+    // The joint alignment spreads the error over body and object, but the body's 13,718 vertices
+    // dominate it: measured 4.988 cm for the object (by_hand.rs checks such values exactly
+    // against an independent Umeyama). Limits: a visible pull below 5 cm, not more than 1 mm.
+    let a = o.obj_v2v_cm.aligned.mean;
+    assert!(a > 4.9 && a < 4.999, "{o:?}");
+    assert!(o.smpl_v2v_cm.aligned.mean > 1e-4 && o.smpl_v2v_cm.aligned.mean < 0.1, "{o:?}");
 }
 
 #[test]
