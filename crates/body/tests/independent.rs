@@ -8,8 +8,8 @@ mod naive;
 
 use behave_body::synthetic::{self, SyntheticSpec};
 use behave_body::{Body, BodyParams, Gender};
-use rand::{Rng, SeedableRng};
 use naive::naive_smpl;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn compare(body: &Body, seeds: std::ops::Range<u64>) {

@@ -59,7 +59,8 @@ fn model(seed: u64) -> Model {
         let w: Vec<f64> = (0..3).map(|_| r.random_range(0.1..1.0)).collect();
         let sum: f64 = w.iter().sum();
         for (k, x) in w.into_iter().enumerate() {
-            let j = if i % 10 == 0 && k == 0 { r.random_range(22..NJ) } else { r.random_range(0..NJ) };
+            let j =
+                if i % 10 == 0 && k == 0 { r.random_range(22..NJ) } else { r.random_range(0..NJ) };
             weights[i * NJ + j] += x / sum;
         }
     }
@@ -164,7 +165,8 @@ fn pickle(m: &Model, rng_seed: u64) -> Vec<u8> {
     let mut r = ChaCha8Rng::seed_from_u64(rng_seed);
     let mut noise = |shape: &[usize]| {
         let n: usize = shape.iter().product();
-        NdArray::from_f64(shape, (0..n).map(|_| r.random_range(-1.0..1.0)).collect::<Vec<f64>>()).unwrap()
+        NdArray::from_f64(shape, (0..n).map(|_| r.random_range(-1.0..1.0)).collect::<Vec<f64>>())
+            .unwrap()
     };
     let hands: Vec<(String, Vec<u8>)> = ["l", "r"]
         .iter()
@@ -194,7 +196,10 @@ fn pickle(m: &Model, rng_seed: u64) -> Vec<u8> {
         ("J".into(), arr(&NdArray::from_f64(&[NJ, 3], regressed).unwrap())),
         ("weights_prior".into(), arr(&a["weights"])),
         ("weights".into(), arr(&a["weights"])),
-        ("vert_sym_idxs".into(), arr(&NdArray::from_i64(&[NV], (0..NV as i64).collect::<Vec<_>>()).unwrap())),
+        (
+            "vert_sym_idxs".into(),
+            arr(&NdArray::from_i64(&[NV], (0..NV as i64).collect::<Vec<_>>()).unwrap()),
+        ),
         ("posedirs".into(), chumpy(&a["posedirs"])),
         ("pose_training_info".into(), {
             let mut d = b"}(".to_vec();
@@ -267,10 +272,11 @@ fn full_size_smplh_pickle_matches_naive_smpl_and_finite_differences() {
         }
         let (_, nj0) = naive::naive_smpl(&m.arrays, &q.pose, &q.betas, q.trans);
         let posed0 = body.forward(&q).unwrap();
-        for j in 0..NJ {
-            assert!(dist(&posed0.joints[j], &nj0[j]) < 1e-6, "joint {j}");
+        for (j, (a, b)) in posed0.joints.iter().zip(&nj0).enumerate() {
+            assert!(dist(a, b) < 1e-6, "joint {j}");
         }
-        let finger_moved = (23..NJ).map(|j| dist(&posed.joints[j], &posed0.joints[j])).fold(0.0, f64::max);
+        let finger_moved =
+            (23..NJ).map(|j| dist(&posed.joints[j], &posed0.joints[j])).fold(0.0, f64::max);
         assert!(finger_moved > 1e-3, "finger joints do not depend on the hand pose");
         assert!(dist(&posed.joints[19], &posed0.joints[19]) < 1e-12, "elbow moved with the hand");
     }

@@ -235,7 +235,8 @@ pub fn read_contacts(path: &Path) -> Result<Contacts> {
     };
     let dict: Option<Value> =
         m.get("arr_0").and_then(|e| e.array()).and_then(|a| a.item().cloned());
-    let lookup: Box<dyn Fn(&str) -> Option<NdArray>> = match &dict {
+    type Lookup<'a> = Box<dyn Fn(&str) -> Option<NdArray> + 'a>;
+    let lookup: Lookup<'_> = match &dict {
         Some(d) => {
             let d = d.clone();
             Box::new(move |k: &str| d.get(k).and_then(|v| v.to_ndarray().ok()))

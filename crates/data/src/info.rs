@@ -61,10 +61,10 @@ impl SeqInfo {
                 format!("unknown gender `{}`", info.gender),
             ));
         }
-        if let Some(k) = &info.kinects {
-            if k.is_empty() {
-                return Err(DataError::field(path, "kinects", "empty kinect list"));
-            }
+        if let Some(k) = &info.kinects
+            && k.is_empty()
+        {
+            return Err(DataError::field(path, "kinects", "empty kinect list"));
         }
         Ok(info)
     }

@@ -223,7 +223,7 @@ pub fn median_box_filter(cloud: &Cloud, size: [f32; 3]) -> Cloud {
 /// Averages points and colours per cubic voxel of side `voxel` metres; output sorted by voxel
 /// (deterministic). `voxel <= 0` returns the cloud unchanged.
 pub fn voxel_downsample(cloud: &Cloud, voxel: f32) -> Cloud {
-    if !(voxel > 0.0) || cloud.is_empty() {
+    if voxel.is_nan() || voxel <= 0.0 || cloud.is_empty() {
         return cloud.clone();
     }
     let mut acc: HashMap<[i32; 3], ([f64; 3], [u32; 3], u32)> = HashMap::new();

@@ -139,40 +139,41 @@ fn frame_report(f: &Frame, kinects: &[u32], deep: bool) -> FrameReport {
             }
         }
         if deep {
-            if f.depth_path(k).is_file() {
-                if let Err(e) = f.depth(k) {
-                    r.malformed.push(e.to_string());
-                }
+            if f.depth_path(k).is_file()
+                && let Err(e) = f.depth(k)
+            {
+                r.malformed.push(e.to_string());
             }
-            if f.color_path(k).is_file() {
-                if let Err(e) = f.color(k) {
-                    r.malformed.push(e.to_string());
-                }
+            if f.color_path(k).is_file()
+                && let Err(e) = f.color(k)
+            {
+                r.malformed.push(e.to_string());
             }
         }
         let op = f.paths.file(&layout::openpose_file(k));
         if !op.is_file() {
             r.missing.push(rel(&op));
         }
-        if deep && op.is_file() {
-            if let Err(e) = crate::openpose::OpenPose::read(&op) {
-                r.malformed.push(e.to_string());
-            }
+        if deep
+            && op.is_file()
+            && let Err(e) = crate::openpose::OpenPose::read(&op)
+        {
+            r.malformed.push(e.to_string());
         }
     }
     r.person_fit = f.paths.person_fit_pkl().is_file();
     let folder = f.object_folder();
     r.object_fit = f.paths.object_fit_pkl(&folder).is_file();
     if deep {
-        if r.person_fit {
-            if let Err(e) = f.person_fit() {
-                r.malformed.push(e.to_string());
-            }
+        if r.person_fit
+            && let Err(e) = f.person_fit()
+        {
+            r.malformed.push(e.to_string());
         }
-        if r.object_fit {
-            if let Err(e) = f.object_fit() {
-                r.malformed.push(e.to_string());
-            }
+        if r.object_fit
+            && let Err(e) = f.object_fit()
+        {
+            r.malformed.push(e.to_string());
         }
     }
     for p in [f.paths.person_cloud(), f.paths.object_cloud(&folder)] {
@@ -262,13 +263,13 @@ pub fn capture_report(
             Err(e) => r.broken.push(e.to_string()),
         }
     }
-    if let Some(o) = only {
-        if !capture.sequences.iter().any(|n| n == o) {
-            r.broken.push(format!(
-                "{}: no such sequence (or it has no info.json)",
-                capture.paths().sequence_dir(o).display()
-            ));
-        }
+    if let Some(o) = only
+        && !capture.sequences.iter().any(|n| n == o)
+    {
+        r.broken.push(format!(
+            "{}: no such sequence (or it has no info.json)",
+            capture.paths().sequence_dir(o).display()
+        ));
     }
     if only.is_none() {
         // Sequence folders that `Capture::open` ignored because they lack an info.json.

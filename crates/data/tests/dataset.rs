@@ -30,8 +30,8 @@ fn appendix_b_extrinsics_ring_the_volume_looking_inward() {
         let centres: Vec<Vector3<f64>> = cams.iter().map(|c| c.camera.cam_to_world.t).collect();
         for (kk, c) in cams.iter().enumerate() {
             let (r, t) = day[kk];
-            for i in 0..9 {
-                assert!((c.camera.cam_to_world.r[(i / 3, i % 3)] - r[i]).abs() < 1e-12);
+            for (i, ri) in r.iter().enumerate() {
+                assert!((c.camera.cam_to_world.r[(i / 3, i % 3)] - ri).abs() < 1e-12);
             }
             assert_eq!(c.camera.cam_to_world.t, Vector3::from(t));
             assert!(c.rays.is_none());
@@ -366,8 +366,8 @@ fn contacts_match_brute_force_on_a_box_body() {
         } else {
             assert!(c.parts[i] == 2 || c.parts[i] == 11);
         }
-        for a in 0..3 {
-            assert!((c.canonical[i][a] as f64 - (c.closest[i][a] as f64 + offset[a])).abs() < 1e-5);
+        for (a, off) in offset.iter().enumerate() {
+            assert!((c.canonical[i][a] as f64 - (c.closest[i][a] as f64 + off)).abs() < 1e-5);
         }
     }
     // Samples with x < 0.22 are in contact; the sampled area fraction is known in closed form.

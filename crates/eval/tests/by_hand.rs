@@ -72,12 +72,12 @@ fn identity() -> Sim {
 fn disturbed(m: &TriMesh, frame: usize, wobble: f32) -> TriMesh {
     let f = frame as f64;
     let axis = Vector3::new(0.3, 1.0, 0.2 + 0.1 * f).normalize();
-    let r = Rotation3::from_axis_angle(&behave_geom::nalgebra::Unit::new_normalize(axis), 0.2 + 0.1 * f);
-    let sim = Sim {
-        s: 0.9 + 0.05 * f,
-        r: *r.matrix(),
-        t: Vector3::new(0.1 * f, -0.05, 0.4 - 0.1 * f),
-    };
+    let r = Rotation3::from_axis_angle(
+        &behave_geom::nalgebra::Unit::new_normalize(axis),
+        0.2 + 0.1 * f,
+    );
+    let sim =
+        Sim { s: 0.9 + 0.05 * f, r: *r.matrix(), t: Vector3::new(0.1 * f, -0.05, 0.4 - 0.1 * f) };
     let mut out = m.clone();
     for (i, v) in out.vertices.iter_mut().enumerate() {
         let p = sim.apply(*v);

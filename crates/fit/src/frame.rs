@@ -358,10 +358,10 @@ impl<'a> Fitter<'a> {
             starts.extend(init::facing_hypotheses(&r0, person).into_iter().map(|r| (r, root)));
             // The network's canonical correspondences (the part/correspondence heads) give one
             // more: the rotation of the rest-pose body onto the observed points.
-            if self.cfg.network.use_parts {
-                if let Some(r) = input.guidance().and_then(init::facing_from_correspondences) {
-                    starts.push((r, root));
-                }
+            if self.cfg.network.use_parts
+                && let Some(r) = input.guidance().and_then(init::facing_from_correspondences)
+            {
+                starts.push((r, root));
             }
         }
         let ik = |r: &Matrix3<f64>, root: &Vector3<f64>| -> Result<State> {
@@ -387,7 +387,7 @@ impl<'a> Fitter<'a> {
         for (r, root) in &starts {
             let st = ik(r, root)?;
             let scored = self.fit_body(input, person, &st, None, self.cfg.init.hypothesis_iters)?;
-            let Some((s1, rep)) = scored else { return ik(&r0, &root) };
+            let Some((s1, rep)) = scored else { return ik(&r0, root) };
             if best.as_ref().is_none_or(|b| rep.final_cost < b.0) {
                 best = Some((rep.final_cost, s1));
             }
@@ -516,29 +516,27 @@ impl<'a> Fitter<'a> {
         if body_bad {
             let mut st = FrameStatus::default();
             let cold = self.init_body(input, &person, &mut st, Some(&state))?;
-            if let Some((s, r)) = self.fit_body(input, &person, &cold, Some(&prev), iters)? {
-                if fit.body_quality.is_none_or(|q| quality(&r) < q) {
-                    state.body = s.body;
-                    fit.body_quality = Some(quality(&r));
-                    fit.body_report = Some(r);
-                    flags.push("body_reinitialised");
-                }
+            if let Some((s, r)) = self.fit_body(input, &person, &cold, Some(&prev), iters)?
+                && fit.body_quality.is_none_or(|q| quality(&r) < q)
+            {
+                state.body = s.body;
+                fit.body_quality = Some(quality(&r));
+                fit.body_report = Some(r);
+                flags.push("body_reinitialised");
             }
         }
-        if object_bad {
-            if let Some((s, _, _)) = self.init_object(input, &object, &state, Some(&prev))? {
-                let occ = fit.body_report.is_some();
-                if let Some((s, r)) =
-                    self.fit_object(input, &object, &s, occ, Some(&prev), iters)?
-                {
-                    if fit.object_quality.is_none_or(|q| quality(&r) < q) {
-                        state.obj_rot = s.obj_rot;
-                        state.obj_trans = s.obj_trans;
-                        fit.object_quality = Some(quality(&r));
-                        fit.object_report = Some(r);
-                        flags.push("object_reinitialised");
-                    }
-                }
+        if object_bad
+            && let Some((s, _, _)) = self.init_object(input, &object, &state, Some(&prev))?
+        {
+            let occ = fit.body_report.is_some();
+            if let Some((s, r)) = self.fit_object(input, &object, &s, occ, Some(&prev), iters)?
+                && fit.object_quality.is_none_or(|q| quality(&r) < q)
+            {
+                state.obj_rot = s.obj_rot;
+                state.obj_trans = s.obj_trans;
+                fit.object_quality = Some(quality(&r));
+                fit.object_report = Some(r);
+                flags.push("object_reinitialised");
             }
         }
         if !flags.is_empty() {

@@ -187,10 +187,12 @@ pub fn visible(
             }
         }
         for (k, pr) in projected.iter().enumerate() {
-            if let Some((i, z)) = pr {
-                if !vis[k] && facing(cam, &points[k], &normals[k]) && *z <= zbuf[*i] + tol {
-                    vis[k] = true;
-                }
+            if let Some((i, z)) = pr
+                && !vis[k]
+                && facing(cam, &points[k], &normals[k])
+                && *z <= zbuf[*i] + tol
+            {
+                vis[k] = true;
             }
         }
     }
@@ -216,7 +218,7 @@ mod tests {
         // Two points on the optical axis facing the camera, one behind the other; one facing away.
         let pts = [[0.0, 0.0, 2.0], [0.0, 0.0, 2.5], [0.3, 0.0, 2.0]];
         let nrm = [[0.0, 0.0, -1.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]];
-        let v = visible(&pts, &nrm, &[], &[cam.clone()], 0.03);
+        let v = visible(&pts, &nrm, &[], std::slice::from_ref(&cam), 0.03);
         assert_eq!(v, vec![true, false, false]);
         let v = visible(&pts[..1], &nrm[..1], &[[0.0, 0.0, 1.5]], &[cam], 0.03);
         assert_eq!(v, vec![false]);

@@ -227,8 +227,11 @@ pub fn object_box(
 struct Queries {
     human: Vec<[f64; 3]>,
     object: Vec<[f64; 3]>,
-    grid: Option<([f64; 3], [f64; 3], Vec<[f64; 3]>)>,
+    grid: Option<GridQueries>,
 }
+
+/// A grid's first node, its spacing and its nodes (metres).
+type GridQueries = ([f64; 3], [f64; 3], Vec<[f64; 3]>);
 
 impl Queries {
     fn new(

@@ -99,11 +99,11 @@ pub fn place_body(model: &dyn BodyModel, state: &mut State, r: &Matrix3<f64>, ro
     state.body[..3].copy_from_slice(w.as_slice());
     let mut probe = state.clone();
     probe.body[l.trans_start()..l.body_len()].fill(0.0);
-    if let Ok(p) = model.forward(&probe.body) {
-        if let Some(j0) = p.joints.first() {
-            for c in 0..3 {
-                state.body[l.trans_start() + c] = root[c] - j0[c];
-            }
+    if let Ok(p) = model.forward(&probe.body)
+        && let Some(j0) = p.joints.first()
+    {
+        for c in 0..3 {
+            state.body[l.trans_start() + c] = root[c] - j0[c];
         }
     }
 }
@@ -116,21 +116,21 @@ pub fn place_body(model: &dyn BodyModel, state: &mut State, r: &Matrix3<f64>, ro
 pub fn facing_hypotheses(r0: &Matrix3<f64>, person: &[[f64; 3]]) -> Vec<Matrix3<f64>> {
     let up0 = r0 * Vector3::y();
     let mut out = vec![rotation::exp(&(up0.normalize() * std::f64::consts::PI)) * r0];
-    if person.len() >= 10 {
-        if let Some((_, axes, _)) = principal_axes(person) {
-            let mut up: Vector3<f64> = axes.column(0).into();
-            if up.y > 0.0 {
-                up = -up; // world up is −y
-            }
-            let depth: Vector3<f64> = axes.column(2).into();
-            for sign in [1.0, -1.0] {
-                let fwd = (depth * sign - up * up.dot(&(depth * sign))).normalize();
-                let x = up.cross(&fwd);
-                // Columns: where the model's x, y (up) and z (forward) axes go.
-                let r = Matrix3::from_columns(&[x, up, fwd]);
-                if r.iter().all(|v| v.is_finite()) && (r.determinant() - 1.0).abs() < 1e-6 {
-                    out.push(r);
-                }
+    if person.len() >= 10
+        && let Some((_, axes, _)) = principal_axes(person)
+    {
+        let mut up: Vector3<f64> = axes.column(0).into();
+        if up.y > 0.0 {
+            up = -up; // world up is −y
+        }
+        let depth: Vector3<f64> = axes.column(2).into();
+        for sign in [1.0, -1.0] {
+            let fwd = (depth * sign - up * up.dot(&(depth * sign))).normalize();
+            let x = up.cross(&fwd);
+            // Columns: where the model's x, y (up) and z (forward) axes go.
+            let r = Matrix3::from_columns(&[x, up, fwd]);
+            if r.iter().all(|v| v.is_finite()) && (r.determinant() - 1.0).abs() < 1e-6 {
+                out.push(r);
             }
         }
     }

@@ -8,8 +8,10 @@ use serde::{Deserialize, Serialize};
 /// A robust loss on the squared norm `s = ‖r‖²` of one residual group.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+#[derive(Default)]
 pub enum Loss {
     /// Plain least squares, `ρ(s) = s`.
+    #[default]
     L2,
     /// Huber with threshold `delta` (residual units, e.g. metres or pixels):
     /// `ρ(s) = s` for `√s ≤ δ`, else `2δ√s − δ²` (linear growth of the cost in `‖r‖`).
@@ -23,12 +25,6 @@ pub enum Loss {
         /// Scale σ > 0 (residual units).
         sigma: f64,
     },
-}
-
-impl Default for Loss {
-    fn default() -> Self {
-        Loss::L2
-    }
 }
 
 impl Loss {

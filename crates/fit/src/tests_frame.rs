@@ -107,7 +107,7 @@ fn synthetic_body_recovered_from_noise_free_vertices_and_joints() {
     assert!(worst < 1e-6, "worst vertex error {worst} m; report {rep:?}");
     // Leaf joints (no child) move no vertex of the synthetic body: their pose is unobservable.
     let parents = BodyModel::parents(&body);
-    let leaf = |j: usize| !parents.iter().any(|&p| p == j as i32);
+    let leaf = |j: usize| !parents.contains(&(j as i32));
     // The synthetic body's betas are random affine fields, which overlap with the global rigid
     // motion (not identifiable); its parameter check freezes them at the truth (the toy-body
     // test in `tests.rs` recovers betas too). All vertices and joints must match either way.

@@ -17,10 +17,6 @@ use crate::terms::object::{ObjectToScan, Penetration, ScanToObject};
 use crate::terms::points::Keypoints3d;
 use crate::testutil::{body_state, fd_check, ring, synthetic_body};
 
-fn tc() -> TermConfig {
-    TermConfig { weight: 1.0, loss: Loss::L2 }
-}
-
 /// Which loss each term of [`cases`] gets.
 #[derive(Clone, Copy)]
 enum Losses {
@@ -79,8 +75,11 @@ fn prepared(mut t: impl Term + 'static, body: &dyn BodyModel, s: &State) -> Box<
     Box::new(t)
 }
 
+/// A prepared term with its state and free blocks.
+type Case = (Box<dyn Term>, State, Blocks);
+
 /// Every energy of the tracker on the synthetic body, each with its state and free blocks.
-fn cases(losses: Losses) -> (behave_body::Body, Vec<(Box<dyn Term>, State, Blocks)>) {
+fn cases(losses: Losses) -> (behave_body::Body, Vec<Case>) {
     let tc = |name: &str| losses.of(name);
     let body = synthetic_body();
     let s = body_state(&body, 3);
@@ -105,7 +104,7 @@ fn cases(losses: Losses) -> (behave_body::Body, Vec<(Box<dyn Term>, State, Block
     let nv = BodyModel::num_vertices(&body);
     let defs = BodyModel::keypoints(&body).to_vec();
     let tri: Vec<_> = (0..defs.len()).map(|i| Some(([0.1 * i as f64, 0.5, 2.3], 0.7))).collect();
-    let cases: Vec<(Box<dyn Term>, State, Blocks)> = vec![
+    let cases: Vec<Case> = vec![
         (
             prepared(ScanToBody::new(scan.clone(), faces.clone(), tc("scan_to_body")), &body, &s),
             s.clone(),
@@ -140,13 +139,18 @@ fn cases(losses: Losses) -> (behave_body::Body, Vec<(Box<dyn Term>, State, Block
             Blocks::body_only(),
         ),
         (
-            prepared(ScanToObject::new(obj_scan.clone(), obj.clone(), tc("obj_scan_to_mesh")), &body, &s),
+            prepared(
+                ScanToObject::new(obj_scan.clone(), obj.clone(), tc("obj_scan_to_mesh")),
+                &body,
+                &s,
+            ),
             s.clone(),
             Blocks::object_only(),
         ),
         (
             prepared(
-                ObjectToScan::new(obj_scan, obj.clone(), 300, cams, true, tc("obj_mesh_to_scan")).unwrap(),
+                ObjectToScan::new(obj_scan, obj.clone(), 300, cams, true, tc("obj_mesh_to_scan"))
+                    .unwrap(),
                 &body,
                 &s,
             ),

@@ -95,6 +95,8 @@ pub struct TrackOptions {
 
 /// Which body model fits a sequence.
 #[derive(Debug, Clone)]
+// One value per run, passed by reference: boxing the gendered variant would buy nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Bodies {
     /// One model for every sequence.
     Fixed(Body),
@@ -329,14 +331,14 @@ pub fn track_sequence(
     let mut fits: Vec<(String, FrameFit)> = Vec::new();
     for name in &seq.frames {
         let paths = OutputPaths::new(&opts.out, &seq.name, name, &cat, method);
-        if !opts.force {
-            if let Some(info) = read_info(&paths.info) {
-                summary.resumed += 1;
-                fits.push((name.clone(), info.fit.clone()));
-                prev = Some(info.fit);
-                progress.inc(1);
-                continue;
-            }
+        if !opts.force
+            && let Some(info) = read_info(&paths.info)
+        {
+            summary.resumed += 1;
+            fits.push((name.clone(), info.fit.clone()));
+            prev = Some(info.fit);
+            progress.inc(1);
+            continue;
         }
         let frame = seq.frame(name);
         let (mut input, mut input_errors) = load_input(&frame, &views, &lift_cams, object_box);

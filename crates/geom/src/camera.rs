@@ -136,7 +136,7 @@ impl Intrinsics {
     /// (as OpenCV `projectPoints`). `None` if `z ≤ 0`, the point is not finite, or it lies so
     /// far off-axis (`r² > 16`) that the lens model does not apply.
     pub fn project(&self, p: &Vector3<f64>) -> Option<[f64; 2]> {
-        if !(p.z > 0.0) || !p.iter().all(|c| c.is_finite()) {
+        if p.z.is_nan() || p.z <= 0.0 || !p.iter().all(|c| c.is_finite()) {
             return None;
         }
         let xn = [p.x / p.z, p.y / p.z];
@@ -149,7 +149,7 @@ impl Intrinsics {
 
     /// Projects without distortion (pure pinhole `u = fx x/z + cx`, as CHORE does).
     pub fn project_pinhole(&self, p: &Vector3<f64>) -> Option<[f64; 2]> {
-        if !(p.z > 0.0) || !p.iter().all(|c| c.is_finite()) {
+        if p.z.is_nan() || p.z <= 0.0 || !p.iter().all(|c| c.is_finite()) {
             return None;
         }
         Some([self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy])

@@ -369,7 +369,7 @@ pub fn from_bytes(bytes: &[u8], name: &Path) -> Result<TriMesh> {
                 let ferr = |msg: String| GeomError::field(name, field(i, &p.name), msg);
                 if let Some(ct) = p.list {
                     let n = data.value(ct).map_err(ferr)?;
-                    if !(n >= 0.0) {
+                    if n.is_nan() || n < 0.0 {
                         return Err(ferr(format!("negative list length {n}")));
                     }
                     let n = n as usize;

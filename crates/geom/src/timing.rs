@@ -126,6 +126,6 @@ mod tests {
             std::thread::sleep(std::time::Duration::from_millis(plan[k]));
             k += 1;
         });
-        assert!(t >= 0.001 && t < 0.09, "{t}");
+        assert!((0.001..0.09).contains(&t), "{t}");
     }
 }

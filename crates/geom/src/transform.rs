@@ -224,7 +224,7 @@ fn fit_core(src: &[[f64; 3]], dst: &[[f64; 3]]) -> Result<FitCore> {
         var_src += x1.norm_squared();
         k += x1 * x2.transpose();
     }
-    if !(var_src > 0.0) {
+    if var_src.is_nan() || var_src <= 0.0 {
         return Err(GeomError::Invalid("procrustes: all source points coincide".into()));
     }
     let svd = nalgebra::SVD::try_new(k, true, true, f64::EPSILON, 1000)

@@ -106,8 +106,11 @@ fn camera_world_projection() {
     assert!((cam.axis() - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
 }
 
+/// A rotation (row-major) and a translation.
+type Pose = ([f64; 9], [f64; 3]);
+
 /// Reference Appendix B: (date, k0, k2, k3) rotations (row-major) and translations.
-fn appendix_b() -> Vec<(&'static str, Vec<([f64; 9], [f64; 3])>)> {
+fn appendix_b() -> Vec<(&'static str, Vec<Pose>)> {
     let id = ([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], [0.0; 3]);
     vec![
         (

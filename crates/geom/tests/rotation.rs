@@ -110,11 +110,11 @@ fn derivative_matches_central_differences() {
     ws.push(random_axis(&mut rng) * 5.0);
     for w in ws {
         let d = exp_derivative(&w);
-        for i in 0..3 {
+        for (i, di) in d.iter().enumerate() {
             let e = Vector3::ith(i, h);
             let fd = (exp(&(w + e)) - exp(&(w - e))) / (2.0 * h);
-            let err = (d[i] - fd).abs().max();
-            assert!(err < 1e-8, "w = {w}, i = {i}: analytic {} vs fd {fd} (err {err:e})", d[i]);
+            let err = (di - fd).abs().max();
+            assert!(err < 1e-8, "w = {w}, i = {i}: analytic {di} vs fd {fd} (err {err:e})");
         }
     }
     // At zero the derivative is the generator [e_i]×.

@@ -115,7 +115,8 @@ fn bad_inputs_are_errors() {
     let mut nan = src.clone();
     nan[4][1] = f64::NAN;
     let same = vec![[1.0, 2.0, 3.0]; 10];
-    let cases: Vec<(&[[f64; 3]], &[[f64; 3]], &str)> = vec![
+    type Case<'a> = (&'a [[f64; 3]], &'a [[f64; 3]], &'a str);
+    let cases: Vec<Case> = vec![
         (&src, &src[..9], "9 target"),
         (&src[..2], &src[..2], "at least 3"),
         (&nan, &src, "source point 4"),

@@ -31,6 +31,7 @@ pub struct FrameFailure {
 }
 
 /// Builds (or loads from the cache) the samples of `sequences`. `tick` is called once per frame.
+#[allow(clippy::too_many_arguments)]
 pub fn load_samples(
     capture: &Capture,
     body: &Body,
@@ -145,12 +146,11 @@ fn gt_body_mesh(frame: &Frame, body: &Body) -> Result<behave_geom::TriMesh> {
     Ok(body.mesh(&posed))
 }
 
+/// A frame's human and object clouds (world metres).
+type Clouds = (Vec<[f32; 3]>, Vec<[f32; 3]>);
+
 /// The frame's fused clouds: the release's `person.ply` / `<cat>.ply` when present, else lifted.
-fn clouds(
-    capture: &Capture,
-    seq: &Sequence,
-    frame: &Frame,
-) -> Result<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
+fn clouds(capture: &Capture, seq: &Sequence, frame: &Frame) -> Result<Clouds> {
     let folder = frame.object_folder();
     let (pp, op) = (frame.paths.person_cloud(), frame.paths.object_cloud(&folder));
     if pp.exists() && op.exists() {

@@ -54,16 +54,16 @@ pub fn load(
     device: &Device,
 ) -> Result<(HoiNet, NetConfig)> {
     let config = read_config(path)?;
-    if let Some(want) = expected {
-        if want != &config {
-            return Err(NetError::Weights {
-                path: path.to_path_buf(),
-                msg: format!(
-                    "weights are for configuration `{}` (resolution {}), not `{}` (resolution {})",
-                    config.name, config.resolution, want.name, want.resolution
-                ),
-            });
-        }
+    if let Some(want) = expected
+        && want != &config
+    {
+        return Err(NetError::Weights {
+            path: path.to_path_buf(),
+            msg: format!(
+                "weights are for configuration `{}` (resolution {}), not `{}` (resolution {})",
+                config.name, config.resolution, want.name, want.resolution
+            ),
+        });
     }
     let bytes = std::fs::read(path)
         .map_err(|e| NetError::Weights { path: path.to_path_buf(), msg: e.to_string() })?;

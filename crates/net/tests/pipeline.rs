@@ -60,7 +60,8 @@ fn capture_to_samples_to_cache_and_back() {
         assert!(f.is_file(), "{}", f.display());
         // The targets are the frame's own ground truth: distances to its object fit mesh and
         // (the frame's fit02 mesh) its body, brute force here.
-        let obj = behave_geom::ply::read(&frame.paths.object_fit_ply(&frame.object_folder())).unwrap();
+        let obj =
+            behave_geom::ply::read(&frame.paths.object_fit_ply(&frame.object_folder())).unwrap();
         let body = behave_geom::ply::read(&frame.paths.person_fit_ply()).unwrap();
         let (oi, bi) = (MeshIndex::new(&obj).unwrap(), MeshIndex::new(&body).unwrap());
         for k in (0..s.points.len()).step_by(37) {
@@ -206,7 +207,8 @@ fn resume_continues_from_the_checkpoint_with_fresh_adam_moments() {
     behave_net::train(&set, &[], &one, &a, false, |_, _, _| {}).unwrap();
     let epoch1 = std::fs::read(a.join("model.bpk")).unwrap();
     let mut steps = Vec::new();
-    let (_, sa) = behave_net::train(&set, &[], &cfg, &a, true, |e, s, _| steps.push((e, s))).unwrap();
+    let (_, sa) =
+        behave_net::train(&set, &[], &cfg, &a, true, |e, s, _| steps.push((e, s))).unwrap();
     // Only epoch 2 ran, over both samples.
     assert_eq!(steps, [(2, 0), (2, 1)]);
     assert_eq!(sa.epochs_done, 2);

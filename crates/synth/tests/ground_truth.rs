@@ -77,7 +77,9 @@ fn pkl_ply_and_sequence_npz_agree() {
             assert!(max_diff(&row.betas[..nb], &params.betas[..nb]) < 1e-6);
             assert!(max_diff(&row.trans, &params.trans) < 1e-6, "{name}/{} trans", frame.name);
             let op = &obj_all.poses[k];
-            assert!(max_diff(&op.angle, &pose.angle) < 1e-6 && max_diff(&op.trans, &pose.trans) < 1e-6);
+            assert!(
+                max_diff(&op.angle, &pose.angle) < 1e-6 && max_diff(&op.trans, &pose.trans) < 1e-6
+            );
             if k > 0 {
                 moved = moved.max(max_diff(&params.pose, &frames[0].person_fit().unwrap().pose));
             }

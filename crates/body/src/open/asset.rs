@@ -161,7 +161,7 @@ impl<'a> Reader<'a> {
         Ok(self.take(n, what)?.to_vec())
     }
     fn u16s(&mut self, n: usize, what: &str) -> Result<Vec<u16>> {
-        let b = self.take(n.checked_mul(2).unwrap_or(usize::MAX), what)?;
+        let b = self.take(n.saturating_mul(2), what)?;
         Ok(b.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect())
     }
     fn u32(&mut self, what: &str) -> Result<u32> {
@@ -169,7 +169,7 @@ impl<'a> Reader<'a> {
         Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     }
     fn f32s(&mut self, n: usize, what: &str) -> Result<Vec<f32>> {
-        let b = self.take(n.checked_mul(4).unwrap_or(usize::MAX), what)?;
+        let b = self.take(n.saturating_mul(4), what)?;
         let v: Vec<f32> =
             b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         if v.iter().any(|x| !x.is_finite()) {

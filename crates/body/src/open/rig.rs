@@ -163,8 +163,8 @@ mod tests {
         assert_eq!(smpl_index("Neck1"), Some(12));
         assert_eq!(smpl_index("RThumb"), Some(21));
         assert_eq!(smpl_index("Nope"), None);
-        for j in 1..24 {
-            assert!(SMPL_PARENTS[j] < j as i32);
+        for (j, &p) in SMPL_PARENTS.iter().enumerate().skip(1) {
+            assert!(p < j as i32);
         }
     }
 

@@ -192,8 +192,8 @@ fn keypoint_positions(b: &Body) -> Vec<[f64; 3]> {
             KeypointSource::Vertices(list) => {
                 let mut p = [0.0; 3];
                 for &(i, w) in list {
-                    for c in 0..3 {
-                        p[c] += w * b.v_template[i as usize][c];
+                    for (pc, v) in p.iter_mut().zip(&b.v_template[i as usize]) {
+                        *pc += w * v;
                     }
                 }
                 p

@@ -204,12 +204,10 @@ mod tests {
         assert_eq!(loops.len(), 2);
         assert!(loops.iter().all(|l| l.len() == 4));
         assert_eq!(edge_stats(&tris).0, 8);
-        let mut next = 8;
-        for l in loops {
+        for (next, l) in (8..).zip(loops) {
             for k in 0..l.len() {
                 tris.push([l[(k + 1) % l.len()], l[k], next]);
             }
-            next += 1;
         }
         assert_eq!(edge_stats(&tris), (0, 24, 0));
         assert!(boundary_loops(&tris).unwrap().is_empty());

@@ -31,9 +31,9 @@ fn rodrigues(w: &[f64]) -> [[f64; 3]; 3] {
     let (s, c) = t.sin_cos();
     let kx = [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]];
     let mut r = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            r[i][j] = if i == j { c } else { 0.0 } + s * kx[i][j] + (1.0 - c) * k[i] * k[j];
+    for (i, row) in r.iter_mut().enumerate() {
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = if i == j { c } else { 0.0 } + s * kx[i][j] + (1.0 - c) * k[i] * k[j];
         }
     }
     r
@@ -78,9 +78,9 @@ pub fn naive_smpl(
     let rs: Vec<[[f64; 3]; 3]> = (0..nj).map(|j| rodrigues(&pose[3 * j..3 * j + 3])).collect();
     let mut feat = Vec::new();
     for r in &rs[1..] {
-        for i in 0..3 {
-            for j in 0..3 {
-                feat.push(r[i][j] - if i == j { 1.0 } else { 0.0 });
+        for (i, row) in r.iter().enumerate() {
+            for (j, x) in row.iter().enumerate() {
+                feat.push(x - if i == j { 1.0 } else { 0.0 });
             }
         }
     }
@@ -148,4 +148,3 @@ pub fn naive_smpl(
         .collect();
     (verts, joints)
 }
-

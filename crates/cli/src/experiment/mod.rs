@@ -174,10 +174,8 @@ impl Setup {
         let fp_path = dir.join("fingerprint.json");
         let run_path = dir.join("run.json");
         let eval_path = dir.join("eval.json");
-        if !force {
-            if let Some(done) = read_finished(&fp_path, &run_path, &eval_path, &fp) {
-                return Ok(RowResult { row: *row, run: done.0, reused: true, eval: done.1 });
-            }
+        if !force && let Some(done) = read_finished(&fp_path, &run_path, &eval_path, &fp) {
+            return Ok(RowResult { row: *row, run: done.0, reused: true, eval: done.1 });
         }
         if dir.exists() {
             std::fs::remove_dir_all(&dir)

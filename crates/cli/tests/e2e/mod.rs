@@ -56,7 +56,10 @@ fn chain_synth_to_body_export_writes_what_it_says() {
         for f in ["t0003.000", "t0004.000"] {
             for k in 0..4 {
                 for ext in ["color.jpg", "depth.png"] {
-                    assert!(gt(seq, f).join(format!("k{k}.{ext}")).is_file(), "{seq}/{f} k{k}.{ext}");
+                    assert!(
+                        gt(seq, f).join(format!("k{k}.{ext}")).is_file(),
+                        "{seq}/{f} k{k}.{ext}"
+                    );
                 }
             }
             assert!(gt(seq, f).join("person/fit02/person_fit.pkl").is_file());
@@ -84,9 +87,14 @@ fn chain_synth_to_body_export_writes_what_it_says() {
     let object = ply::read(&lifted.join("boxmedium/boxmedium.ply")).unwrap();
     assert!(person.vertices.len() > 200 && object.vertices.len() > 50);
     let gt_body = ply::read(&gt(SEQ_A, "t0003.000").join("person/fit02/person_fit.ply")).unwrap();
-    let gt_obj = ply::read(&gt(SEQ_A, "t0003.000").join("boxmedium/fit01/boxmedium_fit.ply")).unwrap();
-    let (dp, dobj) = (median_distance(&person.vertices, &gt_body), median_distance(&object.vertices, &gt_obj));
-    assert!(dp < 0.035 && dobj < 0.01, "lifted clouds off the truth: person {dp} m, object {dobj} m");
+    let gt_obj =
+        ply::read(&gt(SEQ_A, "t0003.000").join("boxmedium/fit01/boxmedium_fit.ply")).unwrap();
+    let (dp, dobj) =
+        (median_distance(&person.vertices, &gt_body), median_distance(&object.vertices, &gt_obj));
+    assert!(
+        dp < 0.035 && dobj < 0.01,
+        "lifted clouds off the truth: person {dp} m, object {dobj} m"
+    );
 
     // contacts: BEHAVE's 2 cm rule, checked against distances computed here.
     let r = ok(&dir, &["contacts", s(&cap), "--out", "contacts"]);
@@ -133,8 +141,9 @@ fn chain_synth_to_body_export_writes_what_it_says() {
                 assert!(d.join(format!("boxmedium/{method}/boxmedium_fit.pkl")).is_file());
                 assert!(d.join(format!("boxmedium/{method}/boxmedium_fit_contact.npz")).is_file());
             }
-            let all = behave_data::fits::read_smpl_fit_all(&root.join(seq).join("smpl_fit_all.npz"))
-                .unwrap();
+            let all =
+                behave_data::fits::read_smpl_fit_all(&root.join(seq).join("smpl_fit_all.npz"))
+                    .unwrap();
             assert_eq!(all.frame_times, ["t0003.000", "t0004.000"]);
         }
     }
@@ -144,13 +153,20 @@ fn chain_synth_to_body_export_writes_what_it_says() {
     let mut jsons = Vec::new();
     for (root, method) in [(&pi, "fit-input"), (&pb, "behave")] {
         let out = dir.join(format!("{method}.json"));
-        let r = ok(&dir, &["eval", "--pred", s(root), "--data", s(&cap), "--split", "all", "--json", s(&out)]);
+        let r = ok(
+            &dir,
+            &["eval", "--pred", s(root), "--data", s(&cap), "--split", "all", "--json", s(&out)],
+        );
         assert!(r.stdout.contains("Frames: 4 evaluated, 0 missing"), "{}", r.stdout);
         let j = json(&out);
         assert_eq!(j["frames_evaluated"], 4);
         let smpl = j["overall"]["smpl_v2v_cm"]["aligned"]["mean"].as_f64().unwrap();
         let obj = j["overall"]["obj_chamfer_cm"]["aligned"]["mean"].as_f64().unwrap();
-        assert!(smpl > 0.05 && smpl < 8.0 && obj > 0.05 && obj < 10.0, "{method}: {}", j["overall"]);
+        assert!(
+            smpl > 0.05 && smpl < 8.0 && obj > 0.05 && obj < 10.0,
+            "{method}: {}",
+            j["overall"]
+        );
         assert!(j["overall"]["contact"]["f1"].is_number());
         jsons.push(format!("{method}={}", out.display()));
     }
@@ -158,7 +174,18 @@ fn chain_synth_to_body_export_writes_what_it_says() {
     // render: one overlay per frame asked for, a real image.
     let r = ok(
         &dir,
-        &["render", s(&cap), "--seq", SEQ_A, "--pred", s(&pb), "--out", "pics", "--frames", "t0004.000"],
+        &[
+            "render",
+            s(&cap),
+            "--seq",
+            SEQ_A,
+            "--pred",
+            s(&pb),
+            "--out",
+            "pics",
+            "--frames",
+            "t0004.000",
+        ],
     );
     let png = dir.join("pics").join(format!("{SEQ_A}_t0004.000.png"));
     let (w, h) = png_size(&png);
@@ -172,7 +199,8 @@ fn chain_synth_to_body_export_writes_what_it_says() {
     }
 
     // predict: the network's answers at query points, as a point cloud.
-    let r = ok(&dir, &["predict", s(&cap), "--seq", SEQ_A, "--out", "pred.ply", "--points", "3000"]);
+    let r =
+        ok(&dir, &["predict", s(&cap), "--seq", SEQ_A, "--out", "pred.ply", "--points", "3000"]);
     let cloud = ply::read(&dir.join("pred.ply")).unwrap_or_else(|e| panic!("{e}: {}", r.all()));
     assert!(!cloud.vertices.is_empty() && cloud.vertices.iter().flatten().all(|x| x.is_finite()));
 
@@ -180,7 +208,7 @@ fn chain_synth_to_body_export_writes_what_it_says() {
     let r = ok(&dir, &["body", "info", "--model", "open-female", "--json"]);
     let info: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     ok(&dir, &["body", "export", "--model", "open-female", "--out", "female.npz"]);
-    let exported = behave_body::load(&dir.join("female.npz")).unwrap();
+    let exported = behave_body::load(dir.join("female.npz")).unwrap();
     let open = behave_body::open::load(behave_body::Gender::Female).unwrap();
     assert_eq!(exported.v_template, open.v_template);
     assert_eq!(exported.faces, open.faces);

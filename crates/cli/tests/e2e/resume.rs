@@ -125,7 +125,11 @@ fn track_resumes_a_half_written_frame() {
         std::fs::remove_file(cut.join(SEQ_A).join(n)).unwrap();
     }
     let r = ok(&dir, &["track", s(&cap), "--seq", SEQ_A, "--out", "cut"]);
-    assert!(r.stdout.contains("2 frames, 1 fitted") && r.stdout.contains("1 resumed"), "{}", r.stdout);
+    assert!(
+        r.stdout.contains("2 frames, 1 fitted") && r.stdout.contains("1 resumed"),
+        "{}",
+        r.stdout
+    );
     same_tree(&full.join(SEQ_A), &cut.join(SEQ_A));
 }
 

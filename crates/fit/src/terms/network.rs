@@ -37,6 +37,9 @@ use crate::params::Layout;
 use crate::robust::{Loss, TermConfig};
 use crate::solver::{Residuals, Term};
 
+/// A posed point and its Jacobian row-block (3 × parameters, row-major).
+type PointWithJacobian = ([f64; 3], Vec<f64>);
+
 /// Points per parallel chunk when posing with Jacobians.
 const CHUNK: usize = 128;
 
@@ -90,7 +93,7 @@ fn pose(
         return Ok(pts.into_iter().map(|p| (p, Vec::new())).collect());
     }
     let p = layout.body_len();
-    let chunks: Vec<Result<Vec<([f64; 3], Vec<f64>)>>> = canonical
+    let chunks: Vec<Result<Vec<PointWithJacobian>>> = canonical
         .par_chunks(CHUNK)
         .map(|c| {
             let j = d.pose_points_jacobian(c, &params).map_err(err)?;
@@ -315,8 +318,8 @@ impl Term for Contacts {
             .map(|cp| {
                 let f = self.model.faces.get(cp.face as usize)?;
                 let mut x = Vector3::zeros();
-                for k in 0..3 {
-                    x += Vector3::from(self.model.vertices[f[k] as usize]) * cp.bary[k] as f64;
+                for (&v, &b) in f.iter().zip(&cp.bary) {
+                    x += Vector3::from(self.model.vertices[v as usize]) * b as f64;
                 }
                 Some(x)
             })

@@ -91,8 +91,8 @@ impl Term for ScanToObject {
             .map(|cp| {
                 let f = self.model.faces.get(cp.face as usize)?;
                 let mut x = Vector3::zeros();
-                for k in 0..3 {
-                    x += Vector3::from(self.model.vertices[f[k] as usize]) * cp.bary[k] as f64;
+                for (&v, &b) in f.iter().zip(&cp.bary) {
+                    x += Vector3::from(self.model.vertices[v as usize]) * b as f64;
                 }
                 Some(TemplatePoint { x, normal: Vector3::from(normals[cp.face as usize]) })
             })
@@ -200,8 +200,12 @@ pub struct Penetration {
     faces: Vec<[u32; 3]>,
     samples: Vec<usize>,
     index: Option<MeshIndex>,
-    corr: Vec<(usize, [u32; 3], [f64; 3], Vector3<f64>)>,
+    corr: Vec<PenetrationPair>,
 }
+
+/// One penetration association: the object sample, the body triangle, its barycentric
+/// coordinates and the normal.
+type PenetrationPair = (usize, [u32; 3], [f64; 3], Vector3<f64>);
 
 impl Penetration {
     /// The term over at most `max_points` template vertices against a body with `faces`.

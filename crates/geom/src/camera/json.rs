@@ -190,7 +190,7 @@ pub fn parse_calibration_json(text: &str, name: &Path) -> Result<Intrinsics> {
     let num = |key: &str| number(c, key, &format!("color.{key}"), name);
     let (fx, fy, cx, cy) = (num("fx")?, num("fy")?, num("cx")?, num("cy")?);
     for (k, f) in [("fx", fx), ("fy", fy)] {
-        if !(f > 0.0) {
+        if f.is_nan() || f <= 0.0 {
             return Err(GeomError::field(
                 name,
                 format!("color.{k}"),

@@ -21,8 +21,11 @@ pub struct Avoid<'a> {
     /// Clearance kept beyond the radius, metres.
     pub margin: f64,
     /// Signed distance and its gradient.
-    pub sd: &'a dyn Fn(&Vector3<f64>) -> (f64, Vector3<f64>),
+    pub sd: &'a SignedDistance<'a>,
 }
+
+/// A signed distance function returning the distance at a point and its gradient.
+pub type SignedDistance<'a> = dyn Fn(&Vector3<f64>) -> (f64, Vector3<f64>) + 'a;
 
 /// An orientation goal: joint `joint`'s local axis `axis` should point along `dir` (world, unit);
 /// the residual `weight (R axis − dir)` is in metres-equivalent.
