@@ -1,5 +1,6 @@
-//! The full training loss (`net::loss::loss`: every term, the clamp, the orientation mask and
-//! the weights) against values computed here by hand in f64 on a 2-sample, 4-point, 3-part batch.
+//! The full training loss (`net::loss::loss`: every term, the clamp, the orientation mask, the
+//! symmetry-equivalent orientation targets with their defined rows, and the weights) against
+//! values computed here by hand in f64 on a 2-sample, 4-point, 3-part batch.
 
 use behave_net::NetOutput;
 use behave_net::loss::{BatchTargets, LossWeights, loss};
@@ -35,6 +36,18 @@ fn loss_terms_masks_and_weights_match_a_hand_computation() {
     let gc = vals(B * 3 * N, 5, -0.5, 0.5);
     let po9 = vals(B * 9 * N, 6, -1.0, 1.0);
     let go9 = vals(B * 9, 7, -1.0, 1.0);
+    // Symmetry-equivalent targets, K = 2 per sample: sample 0 its pose and the pose turned by
+    // 180° about the third axis (rows 1 and 2 negated), all rows defined; sample 1 (a continuous
+    // symmetry about its first axis: only row 1 defined) its pose twice (padding by repetition).
+    const K: usize = 2;
+    let mut alts = vec![0.0f32; B * K * 9];
+    for e in 0..9 {
+        alts[e] = go9[e];
+        alts[9 + e] = if e < 6 { -go9[e] } else { go9[e] };
+        alts[2 * 9 + e] = go9[9 + e];
+        alts[3 * 9 + e] = go9[9 + e];
+    }
+    let rows: Vec<f32> = (0..B * 9).map(|i| if i < 9 + 3 { 1.0 } else { 0.0 }).collect();
     let t2 = |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [B, N]), &dev);
     let t3 = |v: &[f32], c: usize, n: usize| {
         Tensor::<3>::from_data(TensorData::new(v.to_vec(), [B, c, n]), &dev)
@@ -52,6 +65,11 @@ fn loss_terms_masks_and_weights_match_a_hand_computation() {
         parts: Tensor::<3, Int>::from_data(TensorData::new(parts.clone(), [B, 1, N]), &dev),
         correspondence: t3(&gc, 3, N),
         orientation: t3(&go9, 9, 1),
+        orientation_alternatives: Tensor::<4>::from_data(
+            TensorData::new(alts.clone(), [B, K, 9, 1]),
+            &dev,
+        ),
+        orientation_rows: Tensor::<4>::from_data(TensorData::new(rows.clone(), [B, 1, 9, 1]), &dev),
     };
     // Weights unlike the defaults, so that each is seen to act on its own term.
     let w = LossWeights {
@@ -82,21 +100,32 @@ fn loss_terms_masks_and_weights_match_a_hand_computation() {
     // Correspondences: squared error, summed, / B.
     let corr: f64 =
         pc.iter().zip(&gc).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum::<f64>() / B as f64;
-    // Orientation: squared error of the 9 entries at points whose true object distance is
-    // below the mask, averaged over those entries.
-    let (mut sq, mut count) = (0.0, 0.0);
+    // Orientation: per sample, the smallest over the alternatives of the squared error summed
+    // over the points inside the 5 cm mask and the defined entries; summed over the batch and
+    // divided by the number of supervised (point, entry) pairs.
+    let (mut best_sum, mut count) = (0.0, 0.0);
     for b in 0..B {
-        for n in 0..N {
-            if go[b * N + n] < w.orientation_mask {
-                count += 9.0;
-                for k in 0..9 {
-                    sq += (po9[(b * 9 + k) * N + n] as f64 - go9[b * 9 + k] as f64).powi(2);
+        let inside: Vec<usize> = (0..N).filter(|&n| go[b * N + n] < w.orientation_mask).collect();
+        let defined: Vec<usize> = (0..9).filter(|&e| rows[b * 9 + e] > 0.0).collect();
+        count += (inside.len() * defined.len()) as f64;
+        let per_alt: Vec<f64> = (0..K)
+            .map(|k| {
+                let mut sq = 0.0;
+                for &n in &inside {
+                    for &e in &defined {
+                        let d = po9[(b * 9 + e) * N + n] as f64 - alts[(b * K + k) * 9 + e] as f64;
+                        sq += d * d;
+                    }
                 }
-            }
-        }
+                sq
+            })
+            .collect();
+        let k = if per_alt[1] < per_alt[0] { 1 } else { 0 };
+        best_sum += per_alt[k];
     }
-    assert_eq!(count, 9.0 * 4.0, "four points inside the mask (0.049 in, 0.051 out)");
-    let orient = sq / (count + 1e-6);
+    // 0.049 in, 0.051 out: two points of each sample inside; 9 entries of sample 0, 3 of sample 1.
+    assert_eq!(count, (2 * 9 + 2 * 3) as f64);
+    let orient = best_sum / (count + 1e-6);
     let want = [
         (v.distance, w.distance as f64 * dist, "distance"),
         (v.parts, w.parts as f64 * ce, "parts"),

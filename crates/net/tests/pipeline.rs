@@ -5,7 +5,7 @@
 
 use behave_data::Capture;
 use behave_geom::spatial::MeshIndex;
-use behave_net::metrics::{NEAR_SURFACE, ValMetrics, evaluate};
+use behave_net::metrics::{NEAR_SURFACE, evaluate};
 use behave_net::{NetConfig, Predictor, QuerySpec, TrainConfig, TrainingSample};
 use std::path::Path;
 
@@ -77,30 +77,30 @@ fn capture_to_samples_to_cache_and_back() {
     // (deterministic for the seed).
     assert_eq!(samples(&cap, &cache, false), built);
     assert_eq!(samples(&cap, &cache, true), built);
-    // A corrupt cache file fails that frame, naming the file.
+    // A corrupt (or outdated) cache file is rebuilt, with a warning: the same sample again,
+    // and a valid file in its place.
     let bad = cache.join(&seq.name).join(format!("{}.npz", seq.frames[0]));
     std::fs::write(&bad, b"not an npz").unwrap();
-    let body = behave_body::open::load(behave_body::Gender::Neutral).unwrap();
-    let (ok, failed) = behave_net::dataset::load_samples(
-        &cap,
-        &body,
-        &cap.sequences,
-        &cache,
-        &QuerySpec { num_points: 3000, ..QuerySpec::default() },
-        7,
-        false,
-        &|| {},
-    )
-    .unwrap();
-    assert_eq!((ok.len(), failed.len()), (1, 1));
-    assert!(failed[0].error.contains(&bad.display().to_string()), "{}", failed[0].error);
+    assert_eq!(samples(&cap, &cache, false), built);
+    assert!(behave_pyio::npz::read(&bad).is_ok(), "the corrupt cache file was not rewritten");
 }
 
 /// The metrics of `evaluate`, recomputed from the predictor's raw answers.
-fn by_hand(p: &Predictor, samples: &[TrainingSample]) -> ValMetrics {
+struct ByHand {
+    samples: usize,
+    dist_human_mae_cm: f64,
+    dist_object_mae_cm: f64,
+    part_accuracy: f64,
+    correspondence_cm: f64,
+    /// Mean symmetry-aware orientation error over the samples with a prediction, degrees.
+    orientation_deg: Option<f64>,
+}
+
+fn by_hand(p: &Predictor, samples: &[TrainingSample]) -> ByHand {
     let np = p.config().num_parts;
-    let (mut dh, mut nh, mut dob, mut no, mut acc, mut corr, mut orient, mut used) =
-        (0.0, 0, 0.0, 0, 0, 0.0, 0.0, 0);
+    let (mut dh, mut nh, mut dob, mut no, mut acc, mut corr, mut used) =
+        (0.0, 0, 0.0, 0, 0, 0.0, 0);
+    let mut orient = Vec::new();
     for s in samples {
         let Ok(input) = p.input(&s.human_cloud, &s.object_cloud) else { continue };
         used += 1;
@@ -122,24 +122,35 @@ fn by_hand(p: &Predictor, samples: &[TrainingSample]) -> ValMetrics {
                 dob += f64::from((pred.dist_object[i] - s.dist_object[i]).abs());
             }
         }
-        // Orientation: the angle between the SO(3) projections of the averaged prediction and
-        // of the truth.
-        let mean = Predictor::mean_orientation(&pred, 0.02).unwrap_or([0.0; 9]);
+        // Orientation (the box: every axis defined): the smallest angle, over the equivalent
+        // targets, between the SO(3) projections of the averaged prediction and the target,
+        // from the trace of their relative rotation.
+        assert_eq!(s.orientation_rows, [true; 3], "the box has all axes defined");
+        assert!(s.orientation_alternatives.len() >= 2, "the box is symmetric");
+        let Some(mean) = Predictor::mean_orientation(&pred, 0.02) else { continue };
         let m = |a: &[f32; 9]| {
             behave_geom::rotation::project_to_so3(&behave_geom::nalgebra::Matrix3::from_fn(
                 |r, c| f64::from(a[r * 3 + c]),
             ))
         };
-        let r = m(&mean).transpose() * m(&s.orientation);
-        orient += ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+        let angle = s
+            .orientation_alternatives
+            .iter()
+            .map(|t| {
+                let r = m(&mean).transpose() * m(t);
+                ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees()
+            })
+            .fold(f64::INFINITY, f64::min);
+        orient.push(angle);
     }
-    ValMetrics {
+    ByHand {
         samples: used,
         dist_human_mae_cm: 100.0 * dh / nh.max(1) as f64,
         dist_object_mae_cm: 100.0 * dob / no.max(1) as f64,
         part_accuracy: acc as f64 / nh.max(1) as f64,
         correspondence_cm: 100.0 * corr / nh.max(1) as f64,
-        orientation_deg: orient / used.max(1) as f64,
+        orientation_deg: (!orient.is_empty())
+            .then(|| orient.iter().sum::<f64>() / orient.len() as f64),
     }
 }
 
@@ -171,9 +182,12 @@ fn metrics_by_hand_and_shipped_weights_quality_floor() {
         (got.dist_object_mae_cm, want.dist_object_mae_cm, "object MAE"),
         (got.part_accuracy, want.part_accuracy, "part accuracy"),
         (got.correspondence_cm, want.correspondence_cm, "correspondence"),
-        (got.orientation_deg, want.orientation_deg, "orientation"),
     ] {
         assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "{what}: {a} vs {b}");
+    }
+    match (got.orientation.mean_deg, want.orientation_deg) {
+        (Some(a), Some(b)) => assert!((a - b).abs() < 1e-6 * (1.0 + b), "orientation {a} vs {b}"),
+        (a, b) => assert_eq!(a, b, "orientation defined in one computation only"),
     }
     assert!(got.dist_human_mae_cm < SHIPPED_MAX_DIST_HUMAN_MAE_CM, "{got:?}");
     assert!(got.dist_object_mae_cm < SHIPPED_MAX_DIST_OBJECT_MAE_CM, "{got:?}");
