@@ -176,7 +176,7 @@ fn metrics_by_hand_and_shipped_weights_quality_floor() {
     let got = evaluate(&shipped, &set).unwrap();
     println!("shipped weights: {got:?}");
     let want = by_hand(&shipped, &set);
-    assert_eq!(got.samples, 2);
+    assert_eq!((got.samples, want.samples), (2, 2));
     for (a, b, what) in [
         (got.dist_human_mae_cm, want.dist_human_mae_cm, "human MAE"),
         (got.dist_object_mae_cm, want.dist_object_mae_cm, "object MAE"),
