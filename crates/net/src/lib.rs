@@ -10,6 +10,7 @@ pub mod batch;
 pub mod config;
 pub mod dataset;
 pub mod device;
+pub mod engine;
 pub mod error;
 pub mod grid;
 pub mod input;
