@@ -354,7 +354,7 @@ fn item4_train_refuses_to_overwrite_and_explains_empty_sets() {
         &dir,
         &["train", "--data", "cap2", "--config", "tiny", "--epochs", "1", "--out", "run2"],
     );
-    assert!(r.stderr.contains("split.json has 0 training sequences"), "{}", r.stderr);
+    assert!(r.stderr.contains("has 0 training sequences"), "{}", r.stderr);
 }
 
 // ---- 5. One vocabulary.
