@@ -235,6 +235,7 @@ pub(crate) fn bn_forward(z: &Volume, scale: &[f32], shift: &[f32], y: &mut Volum
 /// the output, interior), adds `∂/∂γ`, `∂/∂β` to `dgamma`, `dbeta` and overwrites the interior
 /// of each `dy` with the gradient of the BatchNorm input times the ReLU mask `z > 0` (the
 /// gradient of the pre-activation convolution output).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn bn_backward(
     zs: &[&Volume],
     mean: &[f64],

@@ -457,9 +457,9 @@ impl Engine {
             }
         }
         // Loss and its gradient with respect to the outputs.
-        for h in 0..4 {
-            for l in 0..3 {
-                resize(&mut dacts[h][l], n * shapes.decoders[h][l + 1].cout);
+        for (dh, dec) in dacts.iter_mut().zip(&shapes.decoders) {
+            for (d, shape) in dh.iter_mut().zip(&dec[1..]) {
+                resize(d, n * shape.cout);
             }
         }
         {
