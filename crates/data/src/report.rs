@@ -241,10 +241,10 @@ fn frame_report(
             }
         }
         let contact = f.paths.object_contact_npz(&folder);
-        if contact.is_file() {
-            if let Err(e) = crate::contacts::read_contacts(&contact) {
-                r.malformed.push(e.to_string());
-            }
+        if contact.is_file()
+            && let Err(e) = crate::contacts::read_contacts(&contact)
+        {
+            r.malformed.push(e.to_string());
         }
     }
     for p in [f.paths.person_cloud(), f.paths.object_cloud(&folder)] {
