@@ -94,7 +94,7 @@ mod tests {
         right.t = Vector3::new(1.0, 0.0, 0.0);
         [left, right]
             .into_iter()
-            .map(|t| View { camera: Camera::new(k.clone(), t), keypoints: Vec::new() })
+            .map(|t| View { camera: Camera::new(k, t), keypoints: Vec::new() })
             .collect()
     }
 
