@@ -395,7 +395,13 @@ pub fn track_sequence(
             Ok(fit) => {
                 let problems = plausibility(body, object.as_deref(), &fit, &input)?;
                 let status = if !problems.is_empty() {
-                    summary.suspect.push((name.clone(), problems.join("; ")));
+                    // A suspect result of bad inputs names both: what is wrong with the result
+                    // and what was wrong with the inputs.
+                    let mut why = problems.join("; ");
+                    if !input_errors.is_empty() {
+                        why.push_str(&format!("; inputs: {}", input_errors.join("; ")));
+                    }
+                    summary.suspect.push((name.clone(), why));
                     "suspect".to_string()
                 } else if fit.status.summary() == "partial" || !input_errors.is_empty() {
                     let mut why = fit.status.flags.clone();

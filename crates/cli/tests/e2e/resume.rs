@@ -62,7 +62,8 @@ fn synth_resumes_a_half_written_frame() {
     std::fs::remove_file(f.join("person/fit02/person_fit.ply")).unwrap();
     let r = synth_again(&dir);
     assert!(r.stdout.contains("1 frames written, 3 skipped"), "{}", r.stdout);
-    assert!(tmp.is_file(), "a foreign temporary file is left alone");
+    // A killed run's stale temporary file is removed by the rerun (issue #18).
+    assert!(!tmp.exists(), "the stale temporary file of a killed run is removed");
     same_tree(&reference.join("sequences"), &cap.join("sequences"));
 }
 
