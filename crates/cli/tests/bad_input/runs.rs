@@ -147,7 +147,7 @@ fn track_tells_the_truth() {
     let mut ok = Cases::default();
     ok.verify(
         "fit_info.json records the input errors",
-        &Out { code: Some(0), text: info },
+        &Out { code: Some(0), text: info.clone() },
         Exit::Ok,
         &["k0.color.json"],
     );
