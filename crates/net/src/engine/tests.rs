@@ -226,11 +226,17 @@ fn gradients_match_finite_differences() {
             engine.params.data[o + k] = x;
             engine.gradients(&batch, &weights, clamp).total as f64
         };
-        let fd = ((eval(base + h) - eval(base - h)) / (2.0 * h as f64)) as f32;
+        // Central differences at two step sizes: the f32 loss (~1e4) leaves a few ulps of
+        // noise in a step of 1e-3, and a ReLU/L1 kink can fall inside a step of 3e-3; a correct
+        // gradient matches at one of them (a wrong one at neither).
+        let mut fds = Vec::new();
+        for step in [h, 3.0 * h] {
+            fds.push(((eval(base + step) - eval(base - step)) / (2.0 * step as f64)) as f32);
+        }
         engine.params.data[o + k] = base;
         assert!(
-            (fd - g).abs() <= 0.03 * g.abs().max(fd.abs()) + 1e-3,
-            "tensor {t}[{k}]: finite difference {fd} vs analytic {g}"
+            fds.iter().any(|fd| (fd - g).abs() <= 0.03 * g.abs().max(fd.abs()) + 1e-3),
+            "tensor {t}[{k}]: finite differences {fds:?} vs analytic {g}"
         );
         checked += 1;
     }
