@@ -121,31 +121,36 @@ pub fn scratch(name: &str) -> PathBuf {
     common::scratch(&format!("bad-{name}"))
 }
 
+/// The `behave synth` arguments of the 80×60, 2-camera, 1-frame capture the cases use, plus
+/// `extra`.
+pub fn synth_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec![
+        "synth",
+        "--out",
+        out,
+        "--sequences",
+        "1",
+        "--frames",
+        "1",
+        "--resolution",
+        "80x60",
+        "--kinects",
+        "0,1",
+        "--objects",
+        "boxmedium",
+        "--seed",
+        "5",
+    ];
+    a.extend(extra);
+    a
+}
+
 /// The tiny capture every case copies (built once per test process).
 pub fn base() -> PathBuf {
     static BASE: OnceLock<PathBuf> = OnceLock::new();
     BASE.get_or_init(|| {
         let dir = common::scratch("bad-base");
-        let o = behave(
-            &dir,
-            &[
-                "synth",
-                "--out",
-                "cap",
-                "--sequences",
-                "1",
-                "--frames",
-                "1",
-                "--resolution",
-                "80x60",
-                "--kinects",
-                "0,1",
-                "--objects",
-                "boxmedium",
-                "--seed",
-                "5",
-            ],
-        );
+        let o = behave(&dir, &synth_args("cap", &[]));
         assert_eq!(o.code, Some(0), "{}", o.text);
         dir.join("cap")
     })

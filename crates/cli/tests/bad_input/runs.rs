@@ -8,28 +8,6 @@ pub const CASE_COUNT: usize = SYNTH + TRACK;
 const SYNTH: usize = 6;
 const TRACK: usize = 9;
 
-fn synth_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut a = vec![
-        "synth",
-        "--out",
-        out,
-        "--sequences",
-        "1",
-        "--frames",
-        "1",
-        "--resolution",
-        "80x60",
-        "--kinects",
-        "0,1",
-        "--objects",
-        "boxmedium",
-        "--seed",
-        "5",
-    ];
-    a.extend(extra);
-    a
-}
-
 #[test]
 fn synth_reruns() {
     let dir = scratch("synth");

@@ -98,27 +98,30 @@ pub const SEQ_A: &str = "Date19_Sub06_boxmedium_move";
 /// The other sequence.
 pub const SEQ_B: &str = "Date19_Sub04_boxmedium_push";
 
-/// Simulates a tiny capture into `dir/name` (2 sequences × 2 frames, 160×120, boxmedium).
+/// The `behave synth` arguments of the tiny capture `name` (2 sequences × 2 frames, 160×120,
+/// boxmedium).
+pub fn synth_args(name: &str) -> Vec<&str> {
+    vec![
+        "synth",
+        "--out",
+        name,
+        "--sequences",
+        "2",
+        "--frames",
+        "2",
+        "--resolution",
+        "160x120",
+        "--objects",
+        "boxmedium",
+        // No test sequence (Sub08 is not drawn): `train` reports no validation frames.
+        "--split",
+        "subjects:8",
+    ]
+}
+
+/// Simulates a tiny capture into `dir/name` ([`synth_args`]).
 pub fn synth(dir: &Path, name: &str) -> PathBuf {
-    ok(
-        dir,
-        &[
-            "synth",
-            "--out",
-            name,
-            "--sequences",
-            "2",
-            "--frames",
-            "2",
-            "--resolution",
-            "160x120",
-            "--objects",
-            "boxmedium",
-            // No test sequence (Sub08 is not drawn): `train` reports no validation frames.
-            "--split",
-            "subjects:8",
-        ],
-    );
+    ok(dir, &synth_args(name));
     dir.join(name)
 }
 

@@ -69,24 +69,7 @@ fn synth_resumes_a_half_written_frame() {
 
 /// Reruns [`synth`]'s command on `dir/cap`.
 fn synth_again(dir: &Path) -> Run {
-    ok(
-        dir,
-        &[
-            "synth",
-            "--out",
-            "cap",
-            "--sequences",
-            "2",
-            "--frames",
-            "2",
-            "--resolution",
-            "160x120",
-            "--objects",
-            "boxmedium",
-            "--split",
-            "subjects:8",
-        ],
-    )
+    ok(dir, &synth_args("cap"))
 }
 
 #[test]
