@@ -125,9 +125,47 @@ pub struct HoiNet {
     pub(crate) num_parts: usize,
 }
 
+/// Forces burn's lazily initialised parameters to take their values now.
+struct Materialise;
+
+impl burn::module::ModuleMapper for Materialise {
+    fn map_float<const D: usize>(
+        &mut self,
+        param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        let (id, value, mapper) = param.consume();
+        burn::module::Param::from_mapped_value(id, value, mapper)
+    }
+}
+
+/// Serialises draws from burn's process-global RNG during network construction.
+static INIT_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 impl HoiNet {
-    /// A freshly initialised network (weights from the device's seeded RNG).
+    /// A freshly initialised network, its weights drawn from the backend's RNG (process-global
+    /// in burn). Construction holds [`INIT_LOCK`], so networks built on other threads never
+    /// interleave their draws with this one's; use [`HoiNet::seeded`] for reproducible weights.
     pub fn new(config: &NetConfig, device: &Device) -> Self {
+        let _guard = INIT_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+        Self::build(config, device)
+    }
+
+    /// A freshly initialised network whose weights depend on `seed` only: the backend RNG is
+    /// seeded and the network built under one hold of [`INIT_LOCK`], so concurrent trainings in
+    /// one process (for example parallel tests) still get the same weights for the same seed.
+    pub fn seeded(config: &NetConfig, device: &Device, seed: u64) -> Self {
+        let _guard = INIT_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+        device.seed(seed);
+        Self::build(config, device)
+    }
+
+    /// Builds the network and materialises every parameter: burn initialises parameters
+    /// lazily, on first use, which would draw from the RNG outside [`INIT_LOCK`].
+    fn build(config: &NetConfig, device: &Device) -> Self {
+        Self::layers(config, device).map(&mut Materialise)
+    }
+
+    fn layers(config: &NetConfig, device: &Device) -> Self {
         let c = config.channels;
         let stages = vec![
             Stage::new(2, c[0], 1, device),

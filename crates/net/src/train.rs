@@ -171,7 +171,6 @@ pub fn train(
         return Err(NetError::Data("no training samples".into()));
     }
     let device = crate::device::by_name(&cfg.device)?.autodiff();
-    device.seed(cfg.seed);
     let state_path = run_dir.join("train_state.json");
     let model_path = run_dir.join("model.bpk");
     let (mut net, mut state) = if resume && state_path.exists() {
@@ -194,7 +193,7 @@ pub fn train(
         (net, state)
     } else {
         (
-            HoiNet::new(&cfg.net, &device),
+            HoiNet::seeded(&cfg.net, &device, cfg.seed),
             TrainState {
                 config: cfg.clone(),
                 epochs_done: 0,
