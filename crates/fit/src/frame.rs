@@ -87,9 +87,17 @@ pub struct FrameStatus {
 }
 
 impl FrameStatus {
-    /// `ok` when no input was missing, else `partial`.
+    /// `ok` when no input was missing and both the body and the object were fitted, else
+    /// `partial`.
     pub fn summary(&self) -> &'static str {
-        let missing = ["no_person_points", "no_object_points", "no_keypoints", "no_network"];
+        let missing = [
+            "no_person_points",
+            "no_object_points",
+            "no_keypoints",
+            "no_network",
+            "body_not_fitted",
+            "object_not_fitted",
+        ];
         if self.flags.iter().any(|f| missing.contains(&f.as_str())) { "partial" } else { "ok" }
     }
 }
@@ -341,6 +349,19 @@ impl<'a> Fitter<'a> {
         Ok(best.map(|b| b.1).unwrap_or(zero))
     }
 
+    /// Where a cold start that could not fit the object (fewer than [`MIN_POINTS`] object
+    /// points) leaves it, flagged `object_not_fitted`: upright, its template's centroid at the
+    /// centroid of the object points there are, else of the person's, else where it was. The
+    /// pose is a placeholder near the data (never the camera's origin), not a measurement.
+    fn place_unfitted_object(&self, state: &mut State, object: &[[f64; 3]], person: &[[f64; 3]]) {
+        let Some(model) = &self.object else { return };
+        let mean = crate::geometry::finite_centroid;
+        let Some(target) = mean(object).or_else(|| mean(person)) else { return };
+        let Some(centre) = mean(&model.vertices) else { return };
+        state.obj_rot = Matrix3::identity();
+        state.obj_trans = target - centre;
+    }
+
     fn fit_once(&self, input: &FrameInput, warm: Option<&FrameFit>) -> Result<FrameFit> {
         let mut status = FrameStatus::default();
         let person = subsample(&input.person, self.cfg.sampling.max_body_points);
@@ -403,6 +424,8 @@ impl<'a> Fitter<'a> {
             state.obj_rot = s.obj_rot;
             state.obj_trans = s.obj_trans;
             object_report = Some(r);
+        } else if prev.is_none() {
+            self.place_unfitted_object(&mut state, &object, &person);
         }
         let mut body_report = None;
         match self.fit_body(input, &person, &state, prev.as_ref(), iters)? {
@@ -420,7 +443,7 @@ impl<'a> Fitter<'a> {
                 object_report = Some(r);
             }
         }
-        if object_report.is_none() {
+        if object_report.is_none() && self.object.is_some() {
             status.flags.push("object_not_fitted".into());
         }
         let angle = behave_geom::rotation::log(&state.obj_rot);

@@ -12,6 +12,15 @@ use crate::error::{FitError, Result};
 /// Minimum number of points for a cloud to count as present.
 pub const MIN_POINTS: usize = 10;
 
+/// Mean of the finite points of `p` (metres); `None` when none is finite.
+pub fn finite_centroid(p: &[[f64; 3]]) -> Option<Vector3<f64>> {
+    let (sum, n) = p
+        .iter()
+        .filter(|x| x.iter().all(|c| c.is_finite()))
+        .fold((Vector3::zeros(), 0usize), |(s, n), x| (s + Vector3::from(*x), n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
 /// Converts f64 points to f32 (for the spatial indices).
 pub fn to_f32(p: &[[f64; 3]]) -> Vec<[f32; 3]> {
     p.iter().map(|x| [x[0] as f32, x[1] as f32, x[2] as f32]).collect()

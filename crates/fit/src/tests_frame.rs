@@ -170,6 +170,16 @@ fn frames_with_missing_inputs_are_fitted_as_far_as_possible() {
             "no_object_points",
         ),
         (
+            "a few object points",
+            FrameInput {
+                person: posed.vertices.clone(),
+                object: obj.iter().step_by(obj.len() / 7).take(7).copied().collect(),
+                views: kp_views.clone(),
+                ..Default::default()
+            },
+            "object_not_fitted",
+        ),
+        (
             "no person points",
             FrameInput {
                 person: vec![],
@@ -196,6 +206,20 @@ fn frames_with_missing_inputs_are_fitted_as_far_as_possible() {
         assert!(fit.status.flags.iter().any(|f| f == flag), "{what}: flags {:?}", fit.status.flags);
         assert!(fit.state().is_finite(), "{what}: non-finite fit");
         assert_eq!(fit.status.summary(), "partial");
+        // An object that could not be fitted is left near its points (else the person's), not
+        // at the camera's origin.
+        if fit.status.flags.iter().any(|f| f == "object_not_fitted") {
+            let st = fit.state();
+            let placed = crate::geometry::finite_centroid(
+                &fitter.object.as_ref().unwrap().posed(&st.obj_rot, &st.obj_trans),
+            )
+            .unwrap();
+            let data = if input.object.is_empty() { &input.person } else { &input.object };
+            if !data.is_empty() {
+                let d = (placed - crate::geometry::finite_centroid(data).unwrap()).norm();
+                assert!(d < 0.05, "{what}: unfitted object placed {d:.2} m from its data");
+            }
+        }
         // Whatever input remains must still pull the body towards the truth.
         if !input.person.is_empty() || !input.views[0].keypoints.is_empty() {
             let got = BodyModel::forward(&body, &fit.body).unwrap();

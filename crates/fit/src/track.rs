@@ -210,7 +210,10 @@ pub fn write_frame(
     params.pose = smplh_pose(&params.pose)?;
     write_person_prediction(paths, &params, &body.mesh(&posed))
         .map_err(|e| FitError::file(&paths.person_pkl, e))?;
-    if let Some(obj) = object {
+    // An object the fitter could not fit (flag `object_not_fitted`, too few points) has a
+    // placeholder pose: the frame is `partial` for it, and there is no fit to judge.
+    let fitted = !fit.status.flags.iter().any(|f| f == "object_not_fitted");
+    if let Some(obj) = object.filter(|_| fitted) {
         let st = fit.state();
         let pose = behave_data::ObjectPose { angle: fit.obj_angle, trans: fit.obj_trans };
         write_object_prediction(paths, &pose, &obj.mesh(&st.obj_rot, &st.obj_trans))
@@ -302,7 +305,10 @@ fn plausibility(
     let posed =
         body.forward(&params).map_err(|e| FitError::Invalid(format!("body forward: {e}")))?;
     let mut out = crate::sanity::check("body", &posed.vertices, &input.person, &input.views);
-    if let Some(obj) = object {
+    // An object the fitter could not fit (flag `object_not_fitted`, too few points) has a
+    // placeholder pose: the frame is `partial` for it, and there is no fit to judge.
+    let fitted = !fit.status.flags.iter().any(|f| f == "object_not_fitted");
+    if let Some(obj) = object.filter(|_| fitted) {
         let st = fit.state();
         let m = obj.mesh(&st.obj_rot, &st.obj_trans);
         let v: Vec<[f64; 3]> = m.vertices.iter().map(|p| p.map(|x| x as f64)).collect();

@@ -67,7 +67,8 @@ fn assert_close(a: &Predictions, b: &Predictions, tol: f32) {
 
 fn check(config: NetConfig, seed: u64) {
     let device = Device::flex();
-    let net = HoiNet::seeded(&config, &device, seed).map(&mut Perturb(ChaCha8Rng::seed_from_u64(seed)));
+    let net =
+        HoiNet::seeded(&config, &device, seed).map(&mut Perturb(ChaCha8Rng::seed_from_u64(seed)));
     let predictor = Predictor::new(&net, config.clone());
     let (human, object, query) = clouds(seed);
     let input = NetInput::new(&human, &object, config.resolution).unwrap();

@@ -105,10 +105,10 @@ fn track_tells_the_truth() {
         "track, broken keypoints",
         &o,
         Exit::Ok,
-        // The frame's input errors are listed with it: as `partial`, or, when its result is
-        // also implausible (on this 80×60 capture the object cold start can land far from its
-        // cloud with a camera missing), as `suspect` with `inputs: …`. Never `ok`.
-        &["t0003.000: ", "k0.color.json", "0 failed"],
+        // The frame is `partial` with its input errors listed. With k1 gone, the 80×60 view
+        // holds 7 object points, too few to fit: the object is left near them (flag
+        // `object_not_fitted`), not judged `suspect` for a placeholder pose.
+        &["1 partial, 0 suspect", "t0003.000: ", "k0.color.json", "object_not_fitted", "0 failed"],
     );
     c.verify(
         "track, corrupt camera skipped",
