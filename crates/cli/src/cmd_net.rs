@@ -20,7 +20,9 @@ pub struct TrainArgs {
     /// `--resume`.
     #[arg(long)]
     pub out: PathBuf,
-    /// Continue the run in `--out` (up to `--epochs` epochs in total).
+    /// Continue the run in `--out` (up to `--epochs` epochs in total). Its other training
+    /// settings (`--points`, `--seed`, `--steps-per-epoch`, rotation, ...) must be the run's:
+    /// a resume with others is refused, so that a resumed run equals an uninterrupted one.
     #[arg(long)]
     pub resume: bool,
     /// Epochs.

@@ -189,7 +189,19 @@ pub fn train(
                 ),
             });
         }
+        let conflicts = resume_conflicts(&state.config, cfg);
+        if !conflicts.is_empty() {
+            return Err(NetError::Data(format!(
+                "{}: cannot resume with other settings ({}); a resume may only raise `epochs` \
+                 or change the device, engine or validation subset. Use the run's settings, \
+                 or start a new run in another folder",
+                state_path.display(),
+                conflicts.join(", ")
+            )));
+        }
         let (net, _) = weights::load(&model_path, Some(&cfg.net), &device)?;
+        // The stored settings become this run's (a raised `epochs`, another device).
+        let state = TrainState { config: cfg.clone(), ..state };
         (net, state)
     } else {
         (
@@ -326,6 +338,36 @@ pub fn train(
         checkpoint(&net, &state, run_dir)?;
     }
     Ok((net, state))
+}
+
+/// The settings of `now` that differ from the run's `stored` ones and would make a resumed run
+/// other than the uninterrupted one, as `field: was X, now Y`. `epochs` (how far to go), the
+/// device, the engine and `val_samples` (validation only) may change.
+pub fn resume_conflicts(stored: &TrainConfig, now: &TrainConfig) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut check = |field: &str, was: String, is: String| {
+        if was != is {
+            out.push(format!("{field}: was {was}, now {is}"));
+        }
+    };
+    check("learning_rate", stored.learning_rate.to_string(), now.learning_rate.to_string());
+    check("batch_size", stored.batch_size.to_string(), now.batch_size.to_string());
+    check(
+        "points_per_sample",
+        stored.points_per_sample.to_string(),
+        now.points_per_sample.to_string(),
+    );
+    check("seed", stored.seed.to_string(), now.seed.to_string());
+    check("weights", format!("{:?}", stored.weights), format!("{:?}", now.weights));
+    check("max_rotation", stored.max_rotation.to_string(), now.max_rotation.to_string());
+    check("dropout", stored.dropout.to_string(), now.dropout.to_string());
+    check("noise", stored.noise.to_string(), now.noise.to_string());
+    check(
+        "steps_per_epoch",
+        format!("{:?}", stored.steps_per_epoch),
+        format!("{:?}", now.steps_per_epoch),
+    );
+    out
 }
 
 /// The sample indices of epoch `epoch` (from 1), in order. Without `steps_per_epoch` a seeded

@@ -71,6 +71,37 @@ fn fast_engine_resumes_exactly() {
 }
 
 #[test]
+fn a_resume_with_other_settings_is_refused() {
+    let train = vec![sample(600, 5, QuerySpec::default().sigmas)];
+    let mut cfg = TrainConfig::new(NetConfig::tiny());
+    cfg.points_per_sample = 200;
+    cfg.epochs = 1;
+    let dir = tempfile::tempdir().unwrap();
+    behave_net::train(&train, &[], &cfg, dir.path(), false, |_, _, _| {}).unwrap();
+    let mut other = cfg.clone();
+    other.epochs = 2;
+    other.learning_rate = 2e-3;
+    other.points_per_sample = 300;
+    let err = behave_net::train(&train, &[], &other, dir.path(), true, |_, _, _| {})
+        .err()
+        .expect("a resume with another learning rate and point count must be refused")
+        .to_string();
+    for needle in ["train_state.json", "learning_rate: was 0.001, now 0.002", "points_per_sample"] {
+        assert!(err.contains(needle), "`{needle}` missing from: {err}");
+    }
+    // Nothing was trained by the refused call; raising `epochs` alone resumes, and the stored
+    // settings follow.
+    let mut more = cfg.clone();
+    more.epochs = 2;
+    let (_, state) = behave_net::train(&train, &[], &more, dir.path(), true, |_, _, _| {}).unwrap();
+    assert_eq!(state.epochs_done, 2);
+    let stored: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("train_state.json")).unwrap())
+            .unwrap();
+    assert_eq!(stored["config"]["epochs"], 2);
+}
+
+#[test]
 fn tiny_overfits_one_frame_with_the_fast_engine() {
     // Query points near the surfaces (where parts are learnt and used); one epoch is the frame
     // ten times (ten steps, one checkpoint).
