@@ -352,10 +352,11 @@ fn icp_places_a_template_on_a_partial_view() {
 /// Item 6 of issue 15: the toolbox (cold starts a quarter-turn off about its long axis) and the
 /// chairs (half a turn off, or 15–30°) on partial views. The part one camera sees has principal
 /// axes ordered unlike the template's and a centroid away from the template's centre;
-/// the cold start (24 signed axis permutations, ICP-placed, coarse to fine) recovers the pose
-/// up to the template's symmetry (1.5 cm Chamfer), except in the two views listed in `KNOWN`
-/// (11 and 4 cm Chamfer when this test was written; the chair seen from behind), which are
-/// still open; any other failure fails the test.
+/// the cold start (24 signed axis permutations, ICP-placed, coarse to fine, the best restarted
+/// 5 cm off along each axis) recovers the pose up to the template's symmetry (1.5 cm Chamfer),
+/// except in the view listed in `KNOWN` (11 cm Chamfer: no hypothesis within 41° of the
+/// truth), which is still open; any other failure fails the test. The chair seen from behind
+/// (4 cm before the restarts) is now required.
 #[test]
 fn cold_object_start_recovers_toolbox_and_chairs_from_partial_views() {
     let body = synthetic_body();
@@ -386,7 +387,7 @@ fn cold_object_start_recovers_toolbox_and_chairs_from_partial_views() {
             }
         }
     }
-    const KNOWN: [&str; 2] = ["toolbox #1", "chairblack #0"];
+    const KNOWN: [&str; 1] = ["toolbox #1"];
     println!("cold starts off: {failures:?}");
     let new: Vec<&String> = failures
         .iter()

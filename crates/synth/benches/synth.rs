@@ -20,6 +20,8 @@ fn config(fps: f64, frames: usize) -> SynthConfig {
         frames,
         fps,
         objects: vec!["boxmedium".into()],
+        // Lifted and turned over in the hands: the object motion that moves the most.
+        actions: vec!["lift".into()],
         body: BodyChoice::Open,
         force: true,
         ..SynthConfig::default()
@@ -45,12 +47,14 @@ fn breakdown(s: &Summary) -> String {
 
 fn main() {
     println!(
-        "synth 640x480, 4 views, all outputs, open body, boxmedium (its action drawn from seed 0: push), default sensor preset with clothing; {} threads",
+        "synth 640x480, 4 views, all outputs, open body, boxmedium lifted and turned over (`lift`), default sensor preset with clothing; {} threads",
         rayon::current_num_threads()
     );
-    // A dataset-like run: several sequences (their set-up overlaps other sequences' frames).
+    // A dataset-like run: several sequences (their set-up overlaps other sequences' frames),
+    // each with the action its seed draws.
     let many = SynthConfig {
         sequences: 4,
+        actions: Vec::new(),
         objects: ["boxmedium", "chairwood", "yogaball", "toolbox"].map(String::from).to_vec(),
         ..config(1.0, 6)
     };

@@ -18,6 +18,10 @@ pub const COARSE_ITERS: usize = 3;
 pub const REFINED: usize = 4;
 /// Further solver iterations of each refined hypothesis.
 pub const REFINE_ITERS: usize = 6;
+/// Offsets, metres, of the restarts around the best hypothesis along each world axis: a
+/// template held in a local minimum a few centimetres off (a chair's slats matched one slat
+/// over) escapes when restarted beyond the robust energies' σ (5 cm) on the other side.
+pub const JITTER_M: f64 = 0.05;
 
 impl<'a> Fitter<'a> {
     /// Cold object initialisation: each of the 24 principal-axis hypotheses
@@ -84,6 +88,32 @@ impl<'a> Fitter<'a> {
                     model.nearest_equivalent(&s1.obj_rot, &s1.obj_trans, &p.obj_rot);
             }
             results.push((s1, rep, from_net));
+        }
+        // Restarts of the best result shifted by ±JITTER_M along each axis; the lowest of it and
+        // them replaces it.
+        if let Some(bi) = (0..results.len())
+            .min_by(|&a, &b| results[a].1.final_cost.total_cmp(&results[b].1.final_cost))
+        {
+            let base = results[bi].0.clone();
+            for axis in 0..3 {
+                for sign in [-1.0, 1.0] {
+                    let mut s = base.clone();
+                    s.obj_trans[axis] += sign * JITTER_M;
+                    let Some((mut s1, rep)) =
+                        self.fit_object(input, object, &s, body_occludes, None, REFINE_ITERS)?
+                    else {
+                        continue;
+                    };
+                    if rep.final_cost < results[bi].1.final_cost {
+                        if let Some(p) = prev {
+                            (s1.obj_rot, s1.obj_trans) =
+                                model.nearest_equivalent(&s1.obj_rot, &s1.obj_trans, &p.obj_rot);
+                        }
+                        results[bi].0 = s1;
+                        results[bi].1 = rep;
+                    }
+                }
+            }
         }
         let Some(lowest) = results.iter().map(|r| r.1.final_cost).min_by(f64::total_cmp) else {
             return Ok(None);
