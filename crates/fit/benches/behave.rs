@@ -20,15 +20,14 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use behave_body::diffused::DiffusedBody;
-use behave_data::lift::LiftCamera;
 use behave_eval::metrics::{FrameMeshes, align, frame_errors};
 use behave_fit::FitConfig;
 use behave_fit::frame::{Fitter, FrameFit};
-use behave_fit::geometry::ObjectShape;
 use behave_fit::guidance::{self, NetworkInput, Truth};
 use behave_fit::prior::PosePrior;
-use behave_fit::terms::keypoints2d::View;
-use nalgebra::Vector3;
+
+#[path = "../tests/common/sim.rs"]
+mod sim;
 
 #[derive(Clone, Copy, PartialEq)]
 enum Variant {
@@ -37,14 +36,7 @@ enum Variant {
     Network,
 }
 
-struct Gt {
-    meshes: FrameMeshes,
-    rotation: nalgebra::Matrix3<f64>,
-}
-
 fn main() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let data = dir.path().join("capture");
     let synth = behave_synth::SynthConfig {
         sequences: 1,
         frames: 10,
@@ -53,34 +45,9 @@ fn main() {
         seed: 0,
         ..Default::default()
     };
-    let sim = behave_synth::generate(&synth, &data).expect("simulate");
-    let capture = behave_data::Capture::open(&data).expect("capture");
-    let seq = capture.sequence(&sim.sequences[0]).expect("sequence");
-    let body = behave_body::open::load(seq.gender()).expect("body");
-    let template = capture.template(seq.object()).expect("template");
-    let shape = ObjectShape::from_template(&template).expect("shape");
-    let object_box = behave_data::lift::object_box(seq.object(), &template.mesh);
-    let calib = seq.calibration().expect("calibration");
-    let views: Vec<View> =
-        calib.iter().map(|c| View { camera: c.camera.clone(), keypoints: Vec::new() }).collect();
-    let cams: Vec<LiftCamera> = calib.iter().map(LiftCamera::new).collect();
-    let frames: Vec<_> = seq.frames.iter().map(|n| seq.frame(n)).collect();
-    let inputs: Vec<_> = frames
-        .iter()
-        .map(|f| behave_fit::track::load_input(f, &views, &cams, object_box).0)
-        .collect();
-    let gts: Vec<Gt> = frames
-        .iter()
-        .map(|f| {
-            let p = behave_data::contacts::params_for_body(&body, &f.person_fit().expect("fit02"));
-            let posed = body.forward(&p).expect("forward");
-            let pose = f.object_fit().expect("fit01");
-            Gt {
-                meshes: FrameMeshes { body: body.mesh(&posed), object: template.posed(&pose) },
-                rotation: behave_geom::rotation::exp(&Vector3::from(pose.angle)),
-            }
-        })
-        .collect();
+    let sim = sim::simulate(&synth);
+    let name = sim.name.clone();
+    let sim::SimSequence { body, shape, inputs, gts, .. } = sim;
     let weights = std::env::var_os("BEHAVE_WEIGHTS");
     let predictor = match &weights {
         Some(w) => behave_net::Predictor::load(Path::new(w), None).expect("weights"),
@@ -95,8 +62,8 @@ fn main() {
     );
     println!(
         "{} frames of {}; diffused body ({}^3) built in {:.2} s; network `{}`{}",
-        frames.len(),
-        seq.name,
+        inputs.len(),
+        name,
         cfg.network.diffused_res,
         t.elapsed().as_secs_f64(),
         predictor.config().name,

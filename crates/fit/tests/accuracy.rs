@@ -14,16 +14,16 @@
 use std::sync::Arc;
 
 use behave_body::diffused::DiffusedBody;
-use behave_data::lift::LiftCamera;
 use behave_eval::metrics::{FrameErrors, FrameMeshes, align, frame_errors, sym_v2v_cm, transform};
 use behave_fit::FitConfig;
 use behave_fit::frame::{Fitter, FrameFit};
-use behave_fit::geometry::ObjectShape;
 use behave_fit::guidance::{self, NetworkInput, Truth};
 use behave_fit::prior::PosePrior;
 use behave_fit::robust::{Loss, TermConfig};
-use behave_fit::terms::keypoints2d::View;
-use nalgebra::Vector3;
+
+mod common;
+
+use common::sim::SimSequence;
 
 /// Mean errors of one method over the capture's frames, cm (BEHAVE-aligned).
 #[derive(Debug, Clone, Copy)]
@@ -43,13 +43,15 @@ struct Limits {
     obj_v2v_sym: f64,
 }
 
-/// `fit-input`. Measured (this test at the `tests` branch of 18 Dec 2026, before the merge of
-/// the session-5 work): SMPL v2v 3.24, object Chamfer 4.51, symmetry-aware object v2v 3.61 cm.
-const FIT_INPUT: Limits = Limits { smpl_v2v: 4.35, obj_chamfer: 5.9, obj_v2v_sym: 4.8 };
+/// `fit-input`. Measured at 4d7e22b (session 6, after the session-5 simulator and tracker were
+/// merged, which changed this capture: the box's action and the mask presets): SMPL v2v 3.69,
+/// object Chamfer 5.35, symmetry-aware object v2v 4.51 cm (the `tests` branch before the merge:
+/// 3.24, 4.51, 3.61; limits then 4.35, 5.9, 4.8, which left a 6 % margin after the merge).
+const FIT_INPUT: Limits = Limits { smpl_v2v: 4.95, obj_chamfer: 7.0, obj_v2v_sym: 5.95 };
 
 /// `behave` with the shipped weights (`behave_net::shipped`) and the default configuration.
 /// Measured with the session-4 `lite` weights (same run): SMPL v2v 3.53, object Chamfer 4.89,
-/// symmetry-aware object v2v 4.06 cm. **Re-measure when the shipped weights change** (run the
+/// symmetry-aware object v2v 4.06 cm; at 4d7e22b 3.42, 4.81, 3.95 cm (within these limits). **Re-measure when the shipped weights change** (run the
 /// command in the module doc; set the measured means + 25 % + 0.3 cm, and say so here).
 const BEHAVE_SHIPPED: Limits = Limits { smpl_v2v: 4.7, obj_chamfer: 6.4, obj_v2v_sym: 5.4 };
 
@@ -69,14 +71,7 @@ enum Variant {
     Shipped,
 }
 
-struct Gt {
-    meshes: FrameMeshes,
-    rotation: nalgebra::Matrix3<f64>,
-}
-
 fn run_all() -> Vec<(Variant, Means)> {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let data = dir.path().join("capture");
     let synth = behave_synth::SynthConfig {
         sequences: 1,
         frames: 3,
@@ -87,35 +82,9 @@ fn run_all() -> Vec<(Variant, Means)> {
         seed: 0,
         ..Default::default()
     };
-    let sim = behave_synth::generate(&synth, &data).expect("simulate");
-    let capture = behave_data::Capture::open(&data).expect("capture");
-    let seq = capture.sequence(&sim.sequences[0]).expect("sequence");
-    let body = behave_body::open::load(seq.gender()).expect("body");
-    let template = capture.template(seq.object()).expect("template");
-    let shape = ObjectShape::from_template(&template).expect("shape");
-    let object_box = behave_data::lift::object_box(seq.object(), &template.mesh);
-    let calib = seq.calibration().expect("calibration");
-    let views: Vec<View> =
-        calib.iter().map(|c| View { camera: c.camera.clone(), keypoints: Vec::new() }).collect();
-    let cams: Vec<LiftCamera> = calib.iter().map(LiftCamera::new).collect();
-    let frames: Vec<_> = seq.frames.iter().map(|n| seq.frame(n)).collect();
-    assert_eq!(frames.len(), 3);
-    let inputs: Vec<_> = frames
-        .iter()
-        .map(|f| behave_fit::track::load_input(f, &views, &cams, object_box).0)
-        .collect();
-    let gts: Vec<Gt> = frames
-        .iter()
-        .map(|f| {
-            let p = behave_data::contacts::params_for_body(&body, &f.person_fit().expect("fit02"));
-            let posed = body.forward(&p).expect("forward");
-            let pose = f.object_fit().expect("fit01");
-            Gt {
-                meshes: FrameMeshes { body: body.mesh(&posed), object: template.posed(&pose) },
-                rotation: behave_geom::rotation::exp(&Vector3::from(pose.angle)),
-            }
-        })
-        .collect();
+    let sim = common::sim::simulate(&synth);
+    let SimSequence { body, template, shape, inputs, gts, .. } = sim;
+    assert_eq!(inputs.len(), 3);
     let predictor = behave_net::shipped::predictor().expect("shipped weights");
     let cfg = FitConfig::default();
     let prior = PosePrior::for_joints(body.num_joints());
