@@ -353,12 +353,13 @@ pub struct EntitySummary {
 }
 
 /// Decodes `.rrd` bytes into a per-entity summary (entity path → what it holds). Errors when
-/// the bytes are not a rerun recording or a chunk does not decode.
+/// the bytes are not a rerun recording, a chunk does not decode, or the recording is
+/// truncated (bytes left that are not a whole message).
 pub fn read_rrd(bytes: &[u8]) -> Result<BTreeMap<String, EntitySummary>, String> {
     use re_log_encoding::DecoderApp;
-    let decoder = DecoderApp::decode_eager(std::io::BufReader::new(bytes)).map_err(err)?;
+    let mut decoder = DecoderApp::decode_eager(bytes).map_err(err)?;
     let mut out: BTreeMap<String, EntitySummary> = BTreeMap::new();
-    for msg in decoder {
+    for msg in decoder.by_ref() {
         let msg = msg.map_err(err)?;
         let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg else { continue };
         let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).map_err(err)?;
@@ -377,6 +378,15 @@ pub fn read_rrd(bytes: &[u8]) -> Result<BTreeMap<String, EntitySummary>, String>
         if let Some(col) = chunk.timelines().get(&rerun::TimelineName::from_static_str("frame")) {
             e.frames.extend(col.times_raw().iter().copied());
         }
+    }
+    // rerun's decoder ends quietly at a partial last message: a truncated recording is
+    // recognised by the bytes left undecoded.
+    let used = decoder.num_bytes_processed();
+    if used != bytes.len() as u64 {
+        return Err(format!(
+            "truncated or trailing data: {used} of {} bytes decode as whole messages",
+            bytes.len()
+        ));
     }
     Ok(out)
 }
