@@ -29,7 +29,9 @@ impl<'a> Fitter<'a> {
     /// the rotation of the predicted axes, [`crate::guidance::Guidance::object_rotation`]),
     /// placed at the scan's centroid and moved by [`ICP_ITERS`] iterations of [`init::icp`], gets
     /// a coarse solve of [`COARSE_ITERS`] iterations; the [`REFINED`] lowest (and the network's)
-    /// get [`REFINE_ITERS`] more. Without `prev` the lowest cost wins, except that the network's
+    /// get [`REFINE_ITERS`] more. Without `prev` the lowest is also restarted [`JITTER_M`] off
+    /// along each world axis (the lowest of it and its restarts stays), then the lowest cost
+    /// wins, except that the network's
     /// hypothesis is kept when its cost is within `network.rotation_tolerance` of the lowest
     /// (symmetric objects). With `prev` (a re-initialisation while tracking) each result is
     /// first replaced by its symmetric equivalent nearest the previous rotation, and among the
@@ -90,8 +92,11 @@ impl<'a> Fitter<'a> {
             results.push((s1, rep, from_net));
         }
         // Restarts of the best result shifted by ±JITTER_M along each axis; the lowest of it and
-        // them replaces it.
+        // them replaces it. Only on a first cold start: in a re-initialisation (`prev`) a lower
+        // best would narrow the near-tie set that keeps the pose nearest the previous one (with
+        // one camera that let a half-turned chair win on a held-out sequence).
         if let Some(bi) = (0..results.len())
+            .filter(|_| prev.is_none())
             .min_by(|&a, &b| results[a].1.final_cost.total_cmp(&results[b].1.final_cost))
         {
             let base = results[bi].0.clone();
@@ -99,16 +104,12 @@ impl<'a> Fitter<'a> {
                 for sign in [-1.0, 1.0] {
                     let mut s = base.clone();
                     s.obj_trans[axis] += sign * JITTER_M;
-                    let Some((mut s1, rep)) =
+                    let Some((s1, rep)) =
                         self.fit_object(input, object, &s, body_occludes, None, REFINE_ITERS)?
                     else {
                         continue;
                     };
                     if rep.final_cost < results[bi].1.final_cost {
-                        if let Some(p) = prev {
-                            (s1.obj_rot, s1.obj_trans) =
-                                model.nearest_equivalent(&s1.obj_rot, &s1.obj_trans, &p.obj_rot);
-                        }
                         results[bi].0 = s1;
                         results[bi].1 = rep;
                     }
