@@ -82,10 +82,10 @@ fn a_resume_with_other_settings_is_refused() {
     other.epochs = 2;
     other.learning_rate = 2e-3;
     other.points_per_sample = 300;
-    let err = behave_net::train(&train, &[], &other, dir.path(), true, |_, _, _| {})
-        .err()
-        .expect("a resume with another learning rate and point count must be refused")
-        .to_string();
+    let Err(err) = behave_net::train(&train, &[], &other, dir.path(), true, |_, _, _| {}) else {
+        panic!("a resume with another learning rate and point count must be refused");
+    };
+    let err = err.to_string();
     for needle in ["train_state.json", "learning_rate: was 0.001, now 0.002", "points_per_sample"] {
         assert!(err.contains(needle), "`{needle}` missing from: {err}");
     }
