@@ -142,6 +142,14 @@ fn y_top(vals: impl Iterator<Item = f64>, floor: f64) -> f64 {
     (m * 1.1).max(floor)
 }
 
+/// The factor by which a linear y range is raised so that an upper-right legend of `rows`
+/// entries (about 18 px each plus a 16 px frame) stays above the data in a plot area of
+/// `plot_h` pixels: the data keep the lower part, the legend the band above it.
+fn legend_headroom(rows: usize, plot_h: f64) -> f64 {
+    let band = (rows as f64 * 18.0 + 16.0) / plot_h;
+    1.0 / (1.0 - band.min(0.6))
+}
+
 /// Per-frame error curves of one or more methods: 1000×640 PNG with a title, two panels (body
 /// v2v, object v2v; aligned, cm) over the frame index, one line per method plus a dotted
 /// symmetry-aware object line where present, and a legend. The x axis counts each method's
@@ -172,6 +180,9 @@ pub fn frame_curves_png(methods: &[MethodErrors]) -> Result<Vec<u8>, String> {
                 }),
                 1.0,
             );
+            let rows = methods.len() * if sym.is_some() { 2 } else { 1 };
+            // Each panel is ~300 px high, of which ~220 px are the plot area.
+            let top = top * legend_headroom(rows, 220.0);
             let mut chart = ChartBuilder::on(area)
                 .caption(label, ("sans-serif", 18))
                 .margin(10)
@@ -296,7 +307,7 @@ pub fn object_bars_png(methods: &[MethodErrors]) -> Result<Vec<u8>, String> {
                 0f64..y_top(
                     groups.iter().flat_map(|(_, p)| p.iter().flat_map(|t| [t.0, t.1])),
                     1.0,
-                ) * 1.1,
+                ) * legend_headroom(2 * methods.len(), 370.0),
             )
             .map_err(err)?;
         let names: Vec<String> = groups.iter().map(|g| g.0.clone()).collect();

@@ -68,6 +68,10 @@ pub fn loss_curve_png(log: &[EpochLog]) -> Vec<u8> {
     let lo = vals.clone().fold(f64::INFINITY, f64::min);
     let hi = vals.fold(0.0, f64::max);
     let (lo, hi) = if lo.is_finite() && hi > 0.0 { (lo * 0.8, hi * 1.25) } else { (0.01, 1.0) };
+    // Raise the top of the log range so that the upper-right legend (about 18 px per series plus
+    // a 16 px frame, in a ~390 px plot area) sits above the curves instead of over them.
+    let band = ((series.len() as f64 * 18.0 + 16.0) / 390.0).min(0.6);
+    let hi = hi * (hi / lo).powf(band / (1.0 - band));
     let last = log.iter().map(|l| l.epoch).max().unwrap_or(1).max(2) as f64;
     // Drawing into an in-memory buffer only fails on a bad layout; the image is then left partly
     // drawn rather than failing a training run.
@@ -88,10 +92,14 @@ pub fn loss_curve_png(log: &[EpochLog]) -> Vec<u8> {
             .x_desc("epoch")
             .y_desc("loss (weighted, log scale)")
             .x_label_formatter(&|x| format!("{x:.0}"))
-            .y_label_formatter(&|y| match y.abs() {
-                a if a >= 100.0 => format!("{y:.0}"),
-                a if a >= 1.0 => format!("{y:.2}"),
-                _ => format!("{y:.4}"),
+            .y_label_formatter(&|y| {
+                // Shortest form: 1000, 10, 2.5, 0.01 (trailing zeros dropped).
+                let t = if y.abs() >= 100.0 { format!("{y:.0}") } else { format!("{y:.4}") };
+                if t.contains('.') {
+                    t.trim_end_matches('0').trim_end_matches('.').to_string()
+                } else {
+                    t
+                }
             })
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 16))
