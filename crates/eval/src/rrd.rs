@@ -277,14 +277,14 @@ fn log_sequence(
                 Err(e) => tracing::warn!("{}: prediction not logged: {e}", dir.display()),
             }
         }
-        if what.with_gt || what.pred.is_none() {
-            if let Ok(m) = crate::evaluate::gt_meshes(&frame, body, template) {
-                let c = FrameContacts::read(
-                    &frame.paths.dir.join(&folder).join("fit01").join(&contact_file),
-                );
-                log_fit(rec, "gt", &m, &c, BODY_GT, template)?;
-                out.gt_frames += 1;
-            }
+        if (what.with_gt || what.pred.is_none())
+            && let Ok(m) = crate::evaluate::gt_meshes(&frame, body, template)
+        {
+            let c = FrameContacts::read(
+                &frame.paths.dir.join(&folder).join("fit01").join(&contact_file),
+            );
+            log_fit(rec, "gt", &m, &c, BODY_GT, template)?;
+            out.gt_frames += 1;
         }
         out.frames += 1;
     }
