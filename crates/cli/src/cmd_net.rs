@@ -59,9 +59,19 @@ pub struct TrainArgs {
     /// the others); default `--out`. Another run's folder reuses its caches.
     #[arg(long)]
     pub cache_root: Option<PathBuf>,
-    /// Largest augmentation rotation about the vertical, degrees (0 = off).
+    /// Largest augmentation rotation about the vertical, degrees (0 = off). In the
+    /// `human-object` input frame a rotation about the vertical changes nothing the network sees.
     #[arg(long, default_value_t = 180.0)]
     pub max_rotation_deg: f32,
+    /// Orientation of the network's input grid about the vertical: `camera` (the k1 camera's
+    /// axes, as BEHAVE) or `human-object` (turned so that the direction from the object to the
+    /// person is fixed; see docs/network.md). Stored with the weights; inference follows it.
+    #[arg(long, default_value = "camera")]
+    pub input_frame: String,
+    /// Start from these weights (`.bpk` of the same `--config`, any input frame) instead of a
+    /// seeded initialisation: a warm start. Adam starts afresh.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
 }
 
 /// Refuses to train into a folder that already holds files unless `resume`.
@@ -96,8 +106,16 @@ fn check_run_folder(out: &std::path::Path, resume: bool) -> anyhow::Result<()> {
 
 /// Runs `behave train`.
 pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
-    let net = NetConfig::by_name(&a.config)
+    let mut net = NetConfig::by_name(&a.config)
         .with_context(|| format!("unknown --config `{}` (tiny, lite, paper)", a.config))?;
+    net.input_frame = behave_net::InputFrame::by_name(&a.input_frame).with_context(|| {
+        format!("unknown --input-frame `{}` (camera, human-object)", a.input_frame)
+    })?;
+    if let Some(init) = &a.init
+        && !init.is_file()
+    {
+        bail!("--init {}: no such weights file", init.display());
+    }
     check_run_folder(&a.out, a.resume)?;
     crate::models::check(&a.model)?;
     behave_net::device::by_name(&a.device)?;
@@ -205,6 +223,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     cfg.engine = engine;
     cfg.steps_per_epoch = a.steps_per_epoch;
     cfg.max_rotation = a.max_rotation_deg.to_radians();
+    cfg.init = a.init.clone();
     let per_epoch = cfg.steps_per_epoch.unwrap_or(train_set.len().div_ceil(cfg.batch_size));
     let steps = (a.epochs * per_epoch) as u64;
     let pb = behave_jobs::progress::bar(steps, "train");

@@ -82,13 +82,13 @@ fn engine_steps(s: &TrainingSample) {
         let mut engine = Engine::new(&net, &cfg);
         let host = Device::flex();
         let t = median_wall_cpu(5, || {
-            let b = make_batch(&[s], cfg.resolution, n, 0, &host).unwrap();
+            let b = make_batch(&[s], &cfg, n, 0, &host).unwrap();
             engine.step(&HostBatch::from_batch(&b), 1e-3, &w, cfg.distance_clamp);
         });
         report(&format!("lite step, fast engine ({}k points)", n / 1000), t);
         let mut optim = AdamConfig::new().init();
         let t = median_wall_cpu(3, || {
-            let b = make_batch(&[s], cfg.resolution, n, 0, &ad).unwrap();
+            let b = make_batch(&[s], &cfg, n, 0, &ad).unwrap();
             let out = net.forward(b.voxels, b.points);
             let (total, _) = loss(&out, &b.targets, &w, cfg.distance_clamp);
             let grads = GradientsParams::from_grads(total.backward(), &net);
@@ -138,7 +138,7 @@ fn main() {
         let mut optim = AdamConfig::new().init();
         let w = LossWeights::default();
         let mut step = || {
-            let b = make_batch(&[&s], cfg.resolution, 20_000, 0, &ad).unwrap();
+            let b = make_batch(&[&s], &cfg, 20_000, 0, &ad).unwrap();
             let out = net.forward(b.voxels, b.points);
             let (total, _) = loss(&out, &b.targets, &w, cfg.distance_clamp);
             let grads = GradientsParams::from_grads(total.backward(), &net);

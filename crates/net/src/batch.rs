@@ -5,8 +5,9 @@ use rand::SeedableRng;
 use rand::seq::index::sample as sample_indices;
 use rand_chacha::ChaCha8Rng;
 
+use crate::config::NetConfig;
 use crate::error::Result;
-use crate::input::NetInput;
+use crate::input::{NetInput, turn_axes};
 use crate::loss::BatchTargets;
 use crate::targets::TrainingSample;
 
@@ -15,17 +16,18 @@ use crate::targets::TrainingSample;
 pub struct Batch {
     /// `[B, 2, R, R, R]`.
     pub voxels: Tensor<5>,
-    /// `[B, N, 3]` grid coordinates (world minus the sample's centre).
+    /// `[B, N, 3]` grid coordinates ([`NetInput::to_grid`] of each sample's input).
     pub points: Tensor<3>,
-    /// Targets.
+    /// Targets (the orientation's axes in grid coordinates, like the points).
     pub targets: BatchTargets,
 }
 
-/// Builds a batch from samples, drawing `points_per_sample` query points from each (without
-/// replacement when possible; deterministic for the seed).
+/// Builds a batch from samples for network `net` (its resolution and input frame), drawing
+/// `points_per_sample` query points from each (without replacement when possible; deterministic
+/// for the seed).
 pub fn make_batch(
     samples: &[&TrainingSample],
-    resolution: usize,
+    net: &NetConfig,
     points_per_sample: usize,
     seed: u64,
     device: &Device,
@@ -42,7 +44,8 @@ pub fn make_batch(
     let mut alts = Vec::with_capacity(b * k_max * 9);
     let mut rows = Vec::with_capacity(b * 9);
     for (bi, s) in samples.iter().enumerate() {
-        let input = NetInput::new(&s.human_cloud, &s.object_cloud, resolution)?;
+        let input =
+            NetInput::in_frame(&s.human_cloud, &s.object_cloud, net.resolution, net.input_frame)?;
         vox.push(input.tensor(device));
         let total = s.points.len();
         let idx: Vec<usize> = if total >= n {
@@ -52,7 +55,7 @@ pub fn make_batch(
         };
         for (k, &i) in idx.iter().enumerate() {
             let p = s.points[i];
-            pts.extend([p[0] - input.centre[0], p[1] - input.centre[1], p[2] - input.centre[2]]);
+            pts.extend(input.point_to_grid(&p));
             dh.push(s.dist_human[i]);
             dob.push(s.dist_object[i]);
             parts.push(s.parts[i] as i64);
@@ -60,10 +63,12 @@ pub fn make_batch(
                 corr_planar[(bi * 3 + a) * n + k] = s.correspondence[i][a];
             }
         }
-        orient.extend_from_slice(&s.orientation);
+        // Targets are world axes; the network predicts them in grid coordinates.
+        let to_grid = |a: &[f32; 9]| turn_axes(a, -input.yaw);
+        orient.extend_from_slice(&to_grid(&s.orientation));
         for k in 0..k_max {
             let a = s.orientation_alternatives.get(k).unwrap_or(&s.orientation);
-            alts.extend_from_slice(a);
+            alts.extend_from_slice(&to_grid(a));
         }
         rows.extend((0..9).map(|j| if s.orientation_rows[j / 3] { 1.0f32 } else { 0.0 }));
     }

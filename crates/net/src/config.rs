@@ -21,6 +21,44 @@ pub struct NetConfig {
     pub num_parts: usize,
     /// Distances are clamped to this value (metres) in the distance loss; see the crate docs.
     pub distance_clamp: f32,
+    /// Orientation of the input grid about the vertical (see [`InputFrame`]); files written
+    /// before this setting existed are [`InputFrame::Camera`].
+    #[serde(default)]
+    pub input_frame: InputFrame,
+}
+
+/// How the input grid is turned about the vertical (world y, BEHAVE's gravity axis) before the
+/// clouds are voxelised.
+///
+/// The grid is always centred on the clouds and never scaled; only its yaw differs. Predictions
+/// are returned in world coordinates either way (the orientation head's axes are turned back).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InputFrame {
+    /// Grid axes are the world (k1 camera) axes, as BEHAVE. The network must learn every yaw a
+    /// person and object can have relative to the camera (hence the augmentation about the
+    /// vertical).
+    #[default]
+    Camera,
+    /// The grid is turned about the vertical so that the horizontal direction from the object
+    /// cloud's centroid to the human cloud's centroid is grid `+z`
+    /// ([`crate::input::human_object_yaw`]). The network's input and outputs then no longer
+    /// depend on where the camera stands, only on how person and object stand to each other, so a
+    /// rotation about the vertical has no effect and need not be learnt. Falls back to the camera
+    /// axes when that direction is undefined (too few object points, or centroids within
+    /// [`crate::input::MIN_YAW_OFFSET`] horizontally).
+    HumanObject,
+}
+
+impl InputFrame {
+    /// Parses `camera` or `human-object`.
+    pub fn by_name(name: &str) -> Option<InputFrame> {
+        match name {
+            "camera" => Some(InputFrame::Camera),
+            "human-object" => Some(InputFrame::HumanObject),
+            _ => None,
+        }
+    }
 }
 
 impl NetConfig {
@@ -35,6 +73,7 @@ impl NetConfig {
             displacement: 0.0722,
             num_parts: 14,
             distance_clamp: 0.2,
+            input_frame: InputFrame::Camera,
         }
     }
 

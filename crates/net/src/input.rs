@@ -3,6 +3,7 @@
 use behave_geom::spatial::VoxelGrid;
 use burn::prelude::*;
 
+use crate::config::InputFrame;
 use crate::error::{NetError, Result};
 
 /// Fraction of points allowed to fall outside the `[-1, 1]³` m grid after centring; they are
@@ -14,6 +15,56 @@ pub const MAX_OUTSIDE_FRACTION: f64 = 0.05;
 /// stray points would shift that box and push the person out of the grid, so the box ignores the
 /// 0.5 % most extreme points on each side of each axis.
 pub const CENTRE_QUANTILE: f64 = 0.005;
+
+/// Smallest horizontal distance between the object's and the human's centroids, metres, for which
+/// [`human_object_yaw`] defines a direction.
+pub const MIN_YAW_OFFSET: f32 = 0.05;
+
+/// Fewest object points for which [`human_object_yaw`] defines a direction.
+pub const MIN_YAW_OBJECT_POINTS: usize = 20;
+
+/// The yaw (radians, about world y) of the [`InputFrame::HumanObject`] grid: the angle `θ` with
+/// `(sin θ, 0, cos θ)` the horizontal unit direction from the object cloud's centroid to the human
+/// cloud's centroid, so that `R_y(-θ)` turns that direction onto `+z`. `0` (the camera axes) when
+/// the object has fewer than [`MIN_YAW_OBJECT_POINTS`] points or the centroids are within
+/// [`MIN_YAW_OFFSET`] horizontally.
+pub fn human_object_yaw(human: &[[f32; 3]], object: &[[f32; 3]]) -> f32 {
+    if human.is_empty() || object.len() < MIN_YAW_OBJECT_POINTS {
+        return 0.0;
+    }
+    let mean =
+        |c: &[[f32; 3]], a: usize| c.iter().map(|p| p[a] as f64).sum::<f64>() / c.len() as f64;
+    let dx = mean(human, 0) - mean(object, 0);
+    let dz = mean(human, 2) - mean(object, 2);
+    if dx.hypot(dz) < MIN_YAW_OFFSET as f64 {
+        return 0.0;
+    }
+    dx.atan2(dz) as f32
+}
+
+/// `R_y(angle) v` for the rotation about world y by `angle` radians (`x' = c x + s z`,
+/// `z' = -s x + c z`; `exp([0, angle, 0])`).
+pub fn turn_about_vertical(v: [f32; 3], angle: f32) -> [f32; 3] {
+    let (s, c) = angle.sin_cos();
+    [c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2]]
+}
+
+/// Axes (rows of a row-major 3×3, each a direction in one frame) turned by `R_y(angle)`.
+pub fn turn_axes(axes: &[f32; 9], angle: f32) -> [f32; 9] {
+    let mut out = [0f32; 9];
+    for r in 0..3 {
+        let v = turn_about_vertical([axes[r * 3], axes[r * 3 + 1], axes[r * 3 + 2]], angle);
+        out[r * 3..r * 3 + 3].copy_from_slice(&v);
+    }
+    out
+}
+
+/// Grid coordinates `R_y(-yaw) (p - centre)` of world point `p` (metres) for a grid centred at
+/// `centre` and turned by `yaw` radians (see [`NetInput`]).
+pub fn world_to_grid(p: &[f32; 3], centre: [f32; 3], yaw: f32) -> [f32; 3] {
+    let d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+    if yaw == 0.0 { d } else { turn_about_vertical(d, -yaw) }
+}
 
 /// Centre of the robust bounding box of both clouds together (see [`CENTRE_QUANTILE`]).
 fn robust_centre(human: &[[f32; 3]], object: &[[f32; 3]]) -> [f32; 3] {
@@ -28,13 +79,17 @@ fn robust_centre(human: &[[f32; 3]], object: &[[f32; 3]]) -> [f32; 3] {
     })
 }
 
-/// A voxelised frame: channel 0 = human, channel 1 = object, over `[-1, 1]³` m around `centre`.
+/// A voxelised frame: channel 0 = human, channel 1 = object, over `[-1, 1]³` m around `centre`,
+/// turned by `yaw` about the vertical.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetInput {
-    /// Centre of the combined bounding box of both clouds (robust: per axis between the
-    /// [`CENTRE_QUANTILE`] and `1 - CENTRE_QUANTILE` quantiles), world metres; grid coordinates
-    /// are `p_world - centre` (no scaling, as BEHAVE).
+    /// Centre of the combined bounding box of both clouds in the grid's orientation (robust: per
+    /// axis between the [`CENTRE_QUANTILE`] and `1 - CENTRE_QUANTILE` quantiles), world metres;
+    /// grid coordinates are `R_y(-yaw) (p_world - centre)` (no scaling, as BEHAVE).
     pub centre: [f32; 3],
+    /// Yaw of the grid about world y, radians: 0 for [`InputFrame::Camera`], the
+    /// [`human_object_yaw`] for [`InputFrame::HumanObject`].
+    pub yaw: f32,
     /// Occupancy, 2 channels, `resolution` grid points per axis.
     pub voxels: VoxelGrid,
     /// Points dropped because they fell outside the grid.
@@ -48,6 +103,16 @@ impl NetInput {
     /// [`MAX_OUTSIDE_FRACTION`] of the points lie outside the grid. An empty object cloud is
     /// allowed (the object channel stays empty).
     pub fn new(human: &[[f32; 3]], object: &[[f32; 3]], resolution: usize) -> Result<NetInput> {
+        Self::in_frame(human, object, resolution, InputFrame::Camera)
+    }
+
+    /// [`NetInput::new`] with the grid turned as `frame` says (same errors).
+    pub fn in_frame(
+        human: &[[f32; 3]],
+        object: &[[f32; 3]],
+        resolution: usize,
+        frame: InputFrame,
+    ) -> Result<NetInput> {
         let total = human.len() + object.len();
         if total == 0 {
             return Err(NetError::Input("both point clouds are empty".into()));
@@ -58,13 +123,26 @@ impl NetInput {
         if let Some(p) = human.iter().chain(object).find(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(NetError::Input(format!("non-finite point {p:?}")));
         }
-        let centre = robust_centre(human, object);
+        let yaw = match frame {
+            InputFrame::Camera => 0.0,
+            InputFrame::HumanObject => human_object_yaw(human, object),
+        };
+        let turn = |c: &[[f32; 3]]| -> Vec<[f32; 3]> {
+            if yaw == 0.0 {
+                c.to_vec()
+            } else {
+                c.iter().map(|p| turn_about_vertical(*p, -yaw)).collect()
+            }
+        };
+        let (human_g, object_g) = (turn(human), turn(object));
+        let centre_g = robust_centre(&human_g, &object_g);
+        let centre = turn_about_vertical(centre_g, yaw);
         let mut voxels = VoxelGrid::new(-1.0, 1.0, resolution, 2)?;
         let mut dropped = 0;
-        for (channel, cloud) in [human, object].into_iter().enumerate() {
+        for (channel, cloud) in [&human_g, &object_g].into_iter().enumerate() {
             let inside: Vec<[f32; 3]> = cloud
                 .iter()
-                .map(|p| [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]])
+                .map(|p| [p[0] - centre_g[0], p[1] - centre_g[1], p[2] - centre_g[2]])
                 .filter(|q| q.iter().all(|c| c.abs() <= 1.0))
                 .collect();
             dropped += cloud.len() - inside.len();
@@ -75,13 +153,17 @@ impl NetInput {
                 "{dropped} of {total} points lie outside the 2 m grid around the clouds' centre"
             )));
         }
-        Ok(NetInput { centre, voxels, dropped })
+        Ok(NetInput { centre, yaw, voxels, dropped })
     }
 
-    /// Grid coordinates of world points (`p - centre`).
+    /// Grid coordinates of world points (`R_y(-yaw) (p - centre)`).
     pub fn to_grid(&self, world: &[[f32; 3]]) -> Vec<[f32; 3]> {
-        let c = self.centre;
-        world.iter().map(|p| [p[0] - c[0], p[1] - c[1], p[2] - c[2]]).collect()
+        world.iter().map(|p| self.point_to_grid(p)).collect()
+    }
+
+    /// Grid coordinates of one world point (`R_y(-yaw) (p - centre)`).
+    pub fn point_to_grid(&self, p: &[f32; 3]) -> [f32; 3] {
+        world_to_grid(p, self.centre, self.yaw)
     }
 
     /// The voxels as a `[1, 2, R, R, R]` float tensor (1 = occupied).

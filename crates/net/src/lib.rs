@@ -24,7 +24,7 @@ pub mod targets;
 pub mod train;
 pub mod weights;
 
-pub use config::NetConfig;
+pub use config::{InputFrame, NetConfig};
 pub use error::{NetError, Result};
 pub use input::NetInput;
 pub use model::{HoiNet, NetOutput};

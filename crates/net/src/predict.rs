@@ -18,7 +18,7 @@ use rayon::prelude::*;
 use crate::config::NetConfig;
 use crate::error::Result;
 use crate::grid::Volume;
-use crate::input::NetInput;
+use crate::input::{NetInput, turn_axes, world_to_grid};
 use crate::model::{HoiNet, HostEncoder, Isa};
 use crate::weights;
 
@@ -47,7 +47,7 @@ pub struct Predictions {
     pub part_probs: Vec<f32>,
     /// Canonical body correspondence, metres.
     pub correspondence: Vec<[f32; 3]>,
-    /// Object axes (rows, row-major 3×3) predicted at each point.
+    /// Object axes (rows, row-major 3×3, world directions) predicted at each point.
     pub orientation: Vec<[f32; 9]>,
 }
 
@@ -62,7 +62,10 @@ impl Predictions {
 /// One frame encoded for any number of queries ([`Predictor::encode`]): the feature pyramid on
 /// the host, channel-last, and the coarse levels folded into the decoders' first layers.
 pub struct Encoding {
+    /// [`NetInput::centre`] of the encoded input.
     centre: [f32; 3],
+    /// [`NetInput::yaw`] of the encoded input.
+    yaw: f32,
     /// The pyramid levels sampled per point (the finer ones).
     levels: Vec<Volume>,
     /// The coarser levels, folded: `7 · width` channels (displacement-major).
@@ -73,6 +76,11 @@ impl Encoding {
     /// Centre of the frame's grid in world coordinates, metres (see [`NetInput::centre`]).
     pub fn centre(&self) -> [f32; 3] {
         self.centre
+    }
+
+    /// Yaw of the frame's grid about world y, radians (see [`NetInput::yaw`]).
+    pub fn yaw(&self) -> f32 {
+        self.yaw
     }
 }
 
@@ -120,9 +128,9 @@ impl Predictor {
         &self.config
     }
 
-    /// Voxelises the clouds at this network's resolution.
+    /// Voxelises the clouds at this network's resolution, in its input frame.
     pub fn input(&self, human: &[[f32; 3]], object: &[[f32; 3]]) -> Result<NetInput> {
-        NetInput::new(human, object, self.config.resolution)
+        NetInput::in_frame(human, object, self.config.resolution, self.config.input_frame)
     }
 
     /// Runs the encoder on a frame (the expensive, per-frame part of a prediction); query it
@@ -151,7 +159,7 @@ impl Predictor {
         let folded = levels.split_off(direct);
         let folded =
             folded.iter().enumerate().map(|(i, l)| self.decoders.fold(direct + i, l)).collect();
-        Encoding { centre: input.centre, levels, folded }
+        Encoding { centre: input.centre, yaw: input.yaw, levels, folded }
     }
 
     /// Predicts at world points (the encoder runs once; points go through in parallel tasks).
@@ -180,7 +188,10 @@ impl Predictor {
                 out.correspondence
                     .push(std::array::from_fn(|a| (0..p).map(|k| c[k * 3 + a] * pr[k]).sum()));
             }
-            out.orientation.extend(orient.chunks_exact(9).map(|o| std::array::from_fn(|a| o[a])));
+            let yaw = enc.yaw;
+            out.orientation.extend(
+                orient.chunks_exact(9).map(|o| turn_axes(&std::array::from_fn(|a| o[a]), yaw)),
+            );
         }
         out
     }
@@ -210,12 +221,11 @@ impl Predictor {
     /// Runs `heads` on the points in parallel tasks; per task and head the outputs `[n][out]`
     /// (empty for heads not run).
     fn run(&self, enc: &Encoding, world_points: &[[f32; 3]], heads: Heads) -> Vec<[Vec<f32>; 4]> {
-        let c = enc.centre;
         world_points
             .par_chunks(TASK)
             .map(|chunk| {
                 let grid: Vec<[f32; 3]> =
-                    chunk.iter().map(|p| [p[0] - c[0], p[1] - c[1], p[2] - c[2]]).collect();
+                    chunk.iter().map(|p| world_to_grid(p, enc.centre, enc.yaw)).collect();
                 self.decoders.run(&enc.levels, &enc.folded, &grid, heads)
             })
             .collect()
@@ -243,7 +253,8 @@ impl Predictor {
             for i in 0..n {
                 out.part_probs.extend((0..p).map(|k| probs[k * n + i]));
                 out.correspondence.push(std::array::from_fn(|a| corr[a * n + i]));
-                out.orientation.push(std::array::from_fn(|a| orient[a * n + i]));
+                out.orientation
+                    .push(turn_axes(&std::array::from_fn(|a| orient[a * n + i]), input.yaw));
             }
         }
         out

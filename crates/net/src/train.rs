@@ -71,6 +71,11 @@ pub struct TrainConfig {
     /// Which engine computes the steps (absent in states written before it existed: `fast`).
     #[serde(default)]
     pub engine: TrainEngine,
+    /// Weights (`.bpk`, with its `.json` sidecar) a new run starts from instead of a seeded
+    /// initialisation: a warm start from another run of the same sizes (its input frame may
+    /// differ). Adam starts afresh. `None` = seeded initialisation.
+    #[serde(default)]
+    pub init: Option<std::path::PathBuf>,
 }
 
 /// The engine that computes training steps.
@@ -118,6 +123,7 @@ impl TrainConfig {
             val_samples: None,
             device: default_device(),
             engine: TrainEngine::default(),
+            init: None,
         }
     }
 }
@@ -181,13 +187,17 @@ pub fn train(
             msg: format!("bad train state: {e}"),
         })?;
         if state.config.net != cfg.net {
-            return Err(NetError::Weights {
-                path: state_path,
-                msg: format!(
-                    "run was trained with configuration `{}`, not `{}`",
-                    state.config.net.name, cfg.net.name
-                ),
-            });
+            let (was, now) = (&state.config.net, &cfg.net);
+            let msg = if was.name != now.name {
+                format!("run was trained with configuration `{}`, not `{}`", was.name, now.name)
+            } else {
+                format!(
+                    "run was trained with other network settings (`{}`, input frame {:?}), not \
+                     {:?}",
+                    was.name, was.input_frame, now.input_frame
+                )
+            };
+            return Err(NetError::Weights { path: state_path, msg });
         }
         let conflicts = resume_conflicts(&state.config, cfg);
         if !conflicts.is_empty() {
@@ -204,8 +214,12 @@ pub fn train(
         let state = TrainState { config: cfg.clone(), ..state };
         (net, state)
     } else {
+        let net = match &cfg.init {
+            None => HoiNet::seeded(&cfg.net, &device, cfg.seed),
+            Some(path) => warm_start(path, &cfg.net, &device)?,
+        };
         (
-            HoiNet::seeded(&cfg.net, &device, cfg.seed),
+            net,
             TrainState {
                 config: cfg.clone(),
                 epochs_done: 0,
@@ -269,12 +283,19 @@ pub fn train(
             // is skipped with a warning rather than ending a run of hours.
             let refs: Vec<&TrainingSample> = augmented
                 .iter()
-                .filter(|s| match NetInput::new(&s.human_cloud, &s.object_cloud, 2) {
-                    Ok(_) => true,
-                    Err(e) => {
-                        tracing::warn!("epoch {epoch} step {step}: sample skipped: {e}");
-                        state.skipped += 1;
-                        false
+                .filter(|s| {
+                    match NetInput::in_frame(
+                        &s.human_cloud,
+                        &s.object_cloud,
+                        2,
+                        cfg.net.input_frame,
+                    ) {
+                        Ok(_) => true,
+                        Err(e) => {
+                            tracing::warn!("epoch {epoch} step {step}: sample skipped: {e}");
+                            state.skipped += 1;
+                            false
+                        }
                     }
                 })
                 .collect();
@@ -283,13 +304,11 @@ pub fn train(
             }
             let clamp = cfg.net.distance_clamp;
             let values = if let Some(engine) = fast.as_mut() {
-                let batch =
-                    make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &host)?;
+                let batch = make_batch(&refs, &cfg.net, cfg.points_per_sample, seed, &host)?;
                 let batch = HostBatch::from_batch(&batch);
                 engine.step(&batch, cfg.learning_rate, &cfg.weights, clamp)
             } else {
-                let batch =
-                    make_batch(&refs, cfg.net.resolution, cfg.points_per_sample, seed, &device)?;
+                let batch = make_batch(&refs, &cfg.net, cfg.points_per_sample, seed, &device)?;
                 let out = net.forward(batch.voxels, batch.points);
                 let (total, values) = loss(&out, &batch.targets, &cfg.weights, clamp);
                 let grads = GradientsParams::from_grads(total.backward(), &net);
@@ -340,6 +359,21 @@ pub fn train(
     Ok((net, state))
 }
 
+/// Loads the weights a warm start begins from: any input frame, otherwise `net`'s sizes.
+fn warm_start(path: &Path, net: &NetConfig, device: &Device) -> Result<HoiNet> {
+    let (loaded, stored) = weights::load(path, None, device)?;
+    if (NetConfig { input_frame: net.input_frame, ..stored.clone() }) != *net {
+        return Err(NetError::Weights {
+            path: path.to_path_buf(),
+            msg: format!(
+                "a warm start needs weights of configuration `{}` (same sizes), not `{}`",
+                net.name, stored.name
+            ),
+        });
+    }
+    Ok(loaded)
+}
+
 /// The settings of `now` that differ from the run's `stored` ones and would make a resumed run
 /// other than the uninterrupted one, as `field: was X, now Y`. `epochs` (how far to go), the
 /// device, the engine and `val_samples` (validation only) may change.
@@ -362,6 +396,7 @@ pub fn resume_conflicts(stored: &TrainConfig, now: &TrainConfig) -> Vec<String> 
     check("max_rotation", stored.max_rotation.to_string(), now.max_rotation.to_string());
     check("dropout", stored.dropout.to_string(), now.dropout.to_string());
     check("noise", stored.noise.to_string(), now.noise.to_string());
+    check("init", format!("{:?}", stored.init), format!("{:?}", now.init));
     check(
         "steps_per_epoch",
         format!("{:?}", stored.steps_per_epoch),
@@ -428,8 +463,7 @@ pub fn validate(
     let mut used = 0usize;
     for (i, s) in val_set.iter().enumerate() {
         let seed = cfg.seed ^ i as u64;
-        let batch = match make_batch(&[s], cfg.net.resolution, cfg.points_per_sample, seed, &device)
-        {
+        let batch = match make_batch(&[s], &cfg.net, cfg.points_per_sample, seed, &device) {
             Ok(b) => b,
             // Clouds that do not fit the grid are left out, as in training.
             Err(NetError::Input(_)) => continue,
@@ -459,4 +493,39 @@ fn checkpoint(net: &HoiNet, state: &TrainState, run_dir: &Path) -> Result<()> {
     let json = serde_json::to_vec_pretty(state).map_err(|e| io(run_dir, e.to_string()))?;
     let p = run_dir.join("train_state.json");
     behave_jobs::atomic_write(&p, &json).map_err(|e| io(&p, e.to_string()))
+}
+
+#[cfg(test)]
+mod warm_start_tests {
+    use super::*;
+    use crate::config::InputFrame;
+
+    #[test]
+    fn a_warm_start_takes_the_weights_of_another_frame_and_refuses_other_sizes() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("model.bpk");
+        let device = Device::flex();
+        let camera = NetConfig::tiny();
+        let saved = HoiNet::seeded(&camera, &device, 11);
+        weights::save(&saved, &camera, &path).unwrap();
+        let human_object = NetConfig { input_frame: InputFrame::HumanObject, ..camera.clone() };
+        let warm = warm_start(&path, &human_object, &device).unwrap();
+        let weights_of = |n: &HoiNet| -> Vec<Vec<f32>> {
+            n.host_decoders().iter().flatten().map(|l| l.weight.clone()).collect()
+        };
+        assert_eq!(weights_of(&warm), weights_of(&saved));
+        // A seeded start of another seed differs (the comparison can fail).
+        assert_ne!(weights_of(&HoiNet::seeded(&camera, &device, 12)), weights_of(&saved));
+        let e = warm_start(&path, &NetConfig::lite(), &device).err().unwrap().to_string();
+        assert!(e.contains("same sizes") && e.contains("model.bpk"), "{e}");
+    }
+
+    #[test]
+    fn a_resume_names_a_changed_init() {
+        let a = TrainConfig::new(NetConfig::tiny());
+        let b = TrainConfig { init: Some("runs/x/model.bpk".into()), ..a.clone() };
+        let c = resume_conflicts(&a, &b);
+        assert_eq!(c.len(), 1);
+        assert!(c[0].starts_with("init: was None"), "{c:?}");
+    }
 }
