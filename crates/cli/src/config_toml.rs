@@ -84,6 +84,10 @@ const FIELD_DOCS: &[(&str, &str)] = &[
         "In tracking, a cold object hypothesis whose cost is within this fraction of the lowest counts as equivalent (near-symmetric objects); among equivalents the one nearest the previous frame's rotation is kept. Default 0.1.",
     ),
     (
+        "init.prefer_upright",
+        "On a first cold start, when the lowest-cost object hypothesis is upside down or on its side (template vertical more than 90° from the world's) and one within near_tie of its cost is upright, the lowest upright one is kept (nearly end-symmetric objects; objects start a sequence standing; world y is the vertical). The network's orientation, within network.rotation_tolerance, comes first. Default true.",
+    ),
+    (
         "init.warm_start",
         "Whether a frame starts from the previous frame's fit (tracking). false: every frame is fitted on its own from a cold start, as the paper's per-frame evaluation. Default true.",
     ),

@@ -140,6 +140,14 @@ pub struct InitConfig {
     /// counts as equivalent (near-symmetric objects); among equivalents the one nearest the
     /// previous frame's rotation is kept. Default 0.1.
     pub near_tie: f64,
+    /// On a first cold start (no previous frame), when the lowest-cost object hypothesis is
+    /// upside down or on its side (its template's vertical axis turned more than 90° from the
+    /// world's) and a hypothesis within `near_tie` of that cost is not, the lowest such upright
+    /// one is kept: the energy cannot tell apart the ends of a nearly end-symmetric object (a
+    /// bin's open top from its base under a partial view), and objects start a sequence standing.
+    /// Assumes world y is the vertical (BEHAVE's k1 camera, mounted level). The network's
+    /// orientation, when within `network.rotation_tolerance`, still comes first. Default true.
+    pub prefer_upright: bool,
     /// Whether a frame starts from the previous frame's fit (tracking). `false`: every frame is
     /// fitted on its own from a cold start, as the paper's per-frame evaluation (`behave
     /// experiment` rows). Default true.
@@ -155,6 +163,7 @@ impl Default for InitConfig {
             body_hypotheses: true,
             hypothesis_iters: 3,
             near_tie: 0.1,
+            prefer_upright: true,
             warm_start: true,
         }
     }

@@ -77,9 +77,15 @@ impl<'a> Fitter<'a> {
             }
         }
         coarse.sort_by(|x, y| x.1.final_cost.total_cmp(&y.1.final_cost));
+        // The lowest upright coarse result is refined too on a first cold start, so that
+        // `init.prefer_upright` has an upright candidate to weigh when the best are all flipped.
+        let upright = coarse
+            .iter()
+            .position(|c| is_upright(&c.0.obj_rot))
+            .filter(|_| prev.is_none() && self.cfg.init.prefer_upright);
         let mut results: Vec<(State, Report, bool)> = Vec::new();
         for (i, (s0, rep0, from_net)) in coarse.into_iter().enumerate() {
-            if i >= REFINED && !from_net {
+            if i >= REFINED && !from_net && Some(i) != upright {
                 continue;
             }
             let (mut s1, rep) = self
@@ -95,10 +101,18 @@ impl<'a> Fitter<'a> {
         // them replaces it. Only on a first cold start: in a re-initialisation (`prev`) a lower
         // best would narrow the near-tie set that keeps the pose nearest the previous one (with
         // one camera that let a half-turned chair win on a held-out sequence).
-        if let Some(bi) = (0..results.len())
-            .filter(|_| prev.is_none())
-            .min_by(|&a, &b| results[a].1.final_cost.total_cmp(&results[b].1.final_cost))
-        {
+        // With `init.prefer_upright` and a best that is not upright, the best upright result is
+        // restarted too (it competes with the best in `FirstStartRule`).
+        let by_cost =
+            |a: &usize, b: &usize| results[*a].1.final_cost.total_cmp(&results[*b].1.final_cost);
+        let best = (0..results.len()).filter(|_| prev.is_none()).min_by(by_cost);
+        let best_upright = (0..results.len())
+            .filter(|&i| is_upright(&results[i].0.obj_rot))
+            .min_by(by_cost)
+            .filter(|_| {
+                upright.is_some() && best.is_some_and(|b| !is_upright(&results[b].0.obj_rot))
+            });
+        for bi in best.into_iter().chain(best_upright) {
             let base = results[bi].0.clone();
             for axis in 0..3 {
                 for sign in [-1.0, 1.0] {
@@ -127,11 +141,115 @@ impl<'a> Fitter<'a> {
                 .filter(|r| r.1.final_cost <= tie)
                 .min_by(|x, y| angle(&x.0).total_cmp(&angle(&y.0))));
         }
-        // Symmetric objects give near-equal costs to several rotations; the network's answer
-        // breaks the tie when it is within the tolerance of the best.
-        let tol = 1.0 + self.cfg.network.rotation_tolerance;
-        let net = results.iter().position(|r| r.2 && r.1.final_cost <= tol * lowest);
-        let best = results.iter().position(|r| r.1.final_cost == lowest);
-        Ok(net.or(best).map(|i| results.swap_remove(i)))
+        let candidates: Vec<Candidate> = results
+            .iter()
+            .map(|r| Candidate { cost: r.1.final_cost, rotation: r.0.obj_rot, from_net: r.2 })
+            .collect();
+        let rule = FirstStartRule {
+            net_tolerance: self.cfg.network.rotation_tolerance,
+            near_tie: self.cfg.init.near_tie,
+            prefer_upright: self.cfg.init.prefer_upright,
+        };
+        Ok(rule.pick(&candidates).map(|i| results.swap_remove(i)))
+    }
+}
+
+/// A fitted cold-start hypothesis as [`FirstStartRule`] sees it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Candidate {
+    /// Final cost of its fit.
+    pub cost: f64,
+    /// Object rotation (world ← template).
+    pub rotation: Matrix3<f64>,
+    /// Whether it started from the network's predicted axes.
+    pub from_net: bool,
+}
+
+/// How a first cold start (no previous frame) chooses among its fitted hypotheses.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FirstStartRule {
+    /// `network.rotation_tolerance`.
+    pub net_tolerance: f64,
+    /// `init.near_tie`.
+    pub near_tie: f64,
+    /// `init.prefer_upright`.
+    pub prefer_upright: bool,
+}
+
+impl FirstStartRule {
+    /// The index of the winner: the network's hypothesis when its cost is within
+    /// `net_tolerance` of the lowest (symmetric objects give several rotations near-equal costs;
+    /// the network breaks the tie); else the lowest cost, unless that one is not upright
+    /// ([`is_upright`]) and, with `prefer_upright`, an upright one lies within `near_tie` of it:
+    /// then the lowest such upright one. `None` when there are no candidates.
+    pub fn pick(&self, c: &[Candidate]) -> Option<usize> {
+        let lowest = c.iter().map(|x| x.cost).min_by(f64::total_cmp)?;
+        let net =
+            c.iter().position(|x| x.from_net && x.cost <= (1.0 + self.net_tolerance) * lowest);
+        let best = c.iter().position(|x| x.cost == lowest)?;
+        if let Some(i) = net {
+            return Some(i);
+        }
+        if !self.prefer_upright || is_upright(&c[best].rotation) {
+            return Some(best);
+        }
+        let tie = (1.0 + self.near_tie) * lowest;
+        (0..c.len())
+            .filter(|&i| c[i].cost <= tie && is_upright(&c[i].rotation))
+            .min_by(|&a, &b| c[a].cost.total_cmp(&c[b].cost))
+            .or(Some(best))
+    }
+}
+
+/// Whether a rotation (world ← template) keeps the template's vertical axis (y) within 90° of
+/// the world's: `(R e_y) · e_y = R[1][1] > 0`.
+pub(crate) fn is_upright(r: &Matrix3<f64>) -> bool {
+    r[(1, 1)] > 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn rot(axis: [f64; 3], deg: f64) -> Matrix3<f64> {
+        behave_geom::rotation::exp(&(Vector3::from(axis).normalize() * deg.to_radians()))
+    }
+
+    fn c(cost: f64, rotation: Matrix3<f64>, from_net: bool) -> Candidate {
+        Candidate { cost, rotation, from_net }
+    }
+
+    const RULE: FirstStartRule =
+        FirstStartRule { net_tolerance: 0.05, near_tie: 0.1, prefer_upright: true };
+
+    #[test]
+    fn an_upside_down_best_gives_way_to_an_upright_near_tie() {
+        let flipped = rot([1.0, 0.0, 0.0], 180.0);
+        let tilted = rot([0.0, 0.3, 1.0], 40.0); // lifted, 37° from the vertical: upright
+        assert!(!is_upright(&flipped) && is_upright(&tilted));
+        let cands = [c(1.00, flipped, false), c(1.08, tilted, false), c(1.05, flipped, false)];
+        assert_eq!(RULE.pick(&cands), Some(1));
+        // Beyond the near tie, or with the rule off, the lowest cost stays.
+        let far = [c(1.00, flipped, false), c(1.2, tilted, false)];
+        assert_eq!(RULE.pick(&far), Some(0));
+        let off = FirstStartRule { prefer_upright: false, ..RULE };
+        assert_eq!(off.pick(&cands), Some(0));
+        // The lowest of several upright near ties.
+        let two =
+            [c(1.0, flipped, false), c(1.09, tilted, false), c(1.03, Matrix3::identity(), false)];
+        assert_eq!(RULE.pick(&two), Some(2));
+    }
+
+    #[test]
+    fn an_upright_best_and_the_network_come_first() {
+        let lying = rot([0.0, 0.0, 1.0], 100.0); // on its side
+        let cands = [c(1.0, Matrix3::identity(), false), c(1.01, lying, false)];
+        assert_eq!(RULE.pick(&cands), Some(0));
+        // The network's hypothesis within its tolerance wins even when it is not upright.
+        let net = [c(1.0, Matrix3::identity(), false), c(1.04, lying, true)];
+        assert_eq!(RULE.pick(&net), Some(1));
+        assert!(!is_upright(&lying));
+        assert_eq!(RULE.pick(&[]), None);
     }
 }
