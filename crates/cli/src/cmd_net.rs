@@ -63,10 +63,11 @@ pub struct TrainArgs {
     /// `human-object` input frame a rotation about the vertical changes nothing the network sees.
     #[arg(long, default_value_t = 180.0)]
     pub max_rotation_deg: f32,
-    /// Orientation of the network's input grid about the vertical: `camera` (the k1 camera's
-    /// axes, as BEHAVE) or `human-object` (turned so that the direction from the object to the
-    /// person is fixed; see docs/network.md). Stored with the weights; inference follows it.
-    #[arg(long, default_value = "camera")]
+    /// Orientation of the network's input grid about the vertical: `human-object` (turned so
+    /// that the direction from the object to the person is fixed; learns faster, see
+    /// docs/network.md) or `camera` (the k1 camera's axes, as BEHAVE, and runs before session 8).
+    /// Stored with the weights; inference follows it.
+    #[arg(long, default_value = "human-object")]
     pub input_frame: String,
     /// Start from these weights (`.bpk` of the same `--config`, any input frame) instead of a
     /// seeded initialisation: a warm start. Adam starts afresh.

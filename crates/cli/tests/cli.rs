@@ -344,24 +344,25 @@ fn item4_train_refuses_to_overwrite_and_explains_empty_sets() {
     let base = ["train", "--data", s(&cap), "--config", "tiny", "--points", "500", "--epochs"];
     let r = fails(
         &dir,
-        &[&base[..], &["3", "--out", "run", "--resume", "--input-frame", "human-object"]].concat(),
+        &[&base[..], &["3", "--out", "run", "--resume", "--input-frame", "camera"]].concat(),
     );
-    assert!(r.stderr.contains("input frame") && r.stderr.contains("HumanObject"), "{}", r.stderr);
+    assert!(r.stderr.contains("input frame") && r.stderr.contains("Camera"), "{}", r.stderr);
     let r =
         fails(&dir, &[&base[..], &["1", "--out", "run9", "--input-frame", "sideways"]].concat());
     assert!(r.stderr.contains("--input-frame `sideways`"), "{}", r.stderr);
-    // A warm start from that run into the human-object frame; the frame goes with the weights.
+    // A warm start from that run (the default human-object frame) into the camera frame; the
+    // frame goes with the weights.
     ok(
         &dir,
-        &[
-            &base[..],
-            &["1", "--out", "warm", "--input-frame", "human-object", "--init", "run/model.bpk"],
-        ]
-        .concat(),
+        &[&base[..], &["1", "--out", "warm", "--input-frame", "camera", "--init", "run/model.bpk"]]
+            .concat(),
     );
     let m: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("warm/model.json")).unwrap()).unwrap();
-    assert_eq!(m["input_frame"], "human-object", "{m}");
+    assert_eq!(m["input_frame"], "camera", "{m}");
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("run/model.json")).unwrap()).unwrap();
+    assert_eq!(m["input_frame"], "human-object", "the default frame: {m}");
     // 0 training sequences: said why, and what to do.
     let cap2 = synth(&dir, "cap2");
     let split: serde_json::Value =
