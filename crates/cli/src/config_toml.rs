@@ -44,7 +44,10 @@ const FIELD_DOCS: &[(&str, &str)] = &[
     ),
     ("terms.pose_prior", "Gaussian pose prior (Mahalanobis, unitless). Default 1.0."),
     ("terms.joint_limits", "Soft joint-limit hinge (radians). Default 100."),
-    ("terms.shape_prior", "Shape prior ‖β‖². Default 1.0."),
+    (
+        "terms.shape_prior",
+        "Shape prior ‖β‖². Default 1e3 (1.0 before session 8 let β drift to 8–11).",
+    ),
     (
         "terms.obj_scan_to_mesh",
         "Object scan→mesh point-to-plane (metres). Default 1e4, Geman–McClure σ = 5 cm.",

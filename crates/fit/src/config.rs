@@ -41,7 +41,9 @@ pub struct Terms {
     pub pose_prior: TermConfig,
     /// Soft joint-limit hinge (radians). Default 100.
     pub joint_limits: TermConfig,
-    /// Shape prior ‖β‖². Default 1.0.
+    /// Shape prior ‖β‖². Default 1e3: at 1.0 (before session 8) the shape coefficients drifted
+    /// to |β| of 8–11 (the simulated subjects' are within ±1) to absorb clothing and occlusion;
+    /// 1e3 lowered the held-out SMPL v2v at 4 cameras from 3.04 to 2.69 cm (BENCHMARKS.md).
     pub shape_prior: TermConfig,
     /// Object scan→mesh point-to-plane (metres). Default 1e4, Geman–McClure σ = 5 cm.
     pub obj_scan_to_mesh: TermConfig,
@@ -103,7 +105,7 @@ impl Default for Terms {
             keypoints_3d: TermConfig::new(1e3, Loss::Huber { delta: 0.1 }),
             pose_prior: TermConfig::new(1.0, Loss::L2),
             joint_limits: TermConfig::new(100.0, Loss::L2),
-            shape_prior: TermConfig::new(1.0, Loss::L2),
+            shape_prior: TermConfig::new(1e3, Loss::L2),
             obj_scan_to_mesh: TermConfig::new(1e4, gm(0.05)),
             obj_mesh_to_scan: TermConfig::new(5e3, gm(0.05)),
             penetration: TermConfig::new(0.0, Loss::L2),
