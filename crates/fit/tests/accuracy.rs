@@ -50,10 +50,11 @@ struct Limits {
 const FIT_INPUT: Limits = Limits { smpl_v2v: 4.46, obj_chamfer: 5.28, obj_v2v_sym: 4.2 };
 
 /// `behave` with the shipped weights (`behave_net::shipped`) and the default configuration.
-/// Measured with the session-4 `lite` weights (same run): SMPL v2v 3.53, object Chamfer 4.89,
-/// symmetry-aware object v2v 4.06 cm; at 4d7e22b 3.42, 4.81, 3.95 cm (within these limits). **Re-measure when the shipped weights change** (run the
-/// command in the module doc; set the measured means + 25 % + 0.3 cm, and say so here).
-const BEHAVE_SHIPPED: Limits = Limits { smpl_v2v: 4.7, obj_chamfer: 6.4, obj_v2v_sym: 5.4 };
+/// Measured in session 8 with the `lite-s8` weights (shape prior 1e3): SMPL v2v 3.44, object
+/// Chamfer 4.42, symmetry-aware object v2v 3.55 cm; limits = those + 25 % + 0.3 cm. (The session-4
+/// weights, at 4d7e22b: 3.42, 4.81, 3.95 cm.) **Re-measure when the shipped weights change** (run
+/// the command in the module doc; set the measured means + 25 % + 0.3 cm, and say so here).
+const BEHAVE_SHIPPED: Limits = Limits { smpl_v2v: 4.6, obj_chamfer: 5.83, obj_v2v_sym: 4.74 };
 
 /// With exact fields and the correspondence term on, `behave` must beat `fit-input` by at
 /// least this factor on SMPL v2v and on symmetry-aware object v2v. Measured in session 8: SMPL

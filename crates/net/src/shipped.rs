@@ -46,6 +46,7 @@ mod tests {
     #[test]
     fn shipped_weights_load_and_are_lite() {
         let p = predictor().unwrap();
-        assert_eq!(p.config(), &NetConfig::lite());
+        let lite = NetConfig { input_frame: crate::InputFrame::HumanObject, ..NetConfig::lite() };
+        assert_eq!(p.config(), &lite);
     }
 }

@@ -154,18 +154,20 @@ fn by_hand(p: &Predictor, samples: &[TrainingSample]) -> ByHand {
     }
 }
 
-/// Floors of the shipped weights on the capture above (2 frames of a Date03 subject; the
-/// samples' points within 5 cm of a surface). Measured with the session-4 `lite` weights
-/// (`cargo test --release -p behave-net --test pipeline metrics -- --nocapture`, 18 Dec 2026):
-/// human distance MAE 4.80 cm, object distance MAE 1.33 cm, part accuracy 0.315 (correspondence
-/// 39.9 cm, orientation 34.1°, not floored: those heads are known weak, MODEL_CARD.md). Floors:
-/// the measured value with a 25–50 % margin. **Re-measure when the shipped weights change**; the
-/// part accuracy floor is meant to rise with weights trained for parts.
-const SHIPPED_MAX_DIST_HUMAN_MAE_CM: f64 = 6.0;
+/// Floors of the shipped weights on the capture above (2 frames of a Date03 subject at 160×120;
+/// the samples' points within 5 cm of a surface). Re-measured for the session-8 `lite-s8` weights
+/// (`cargo test --release -p behave-net --test pipeline metrics -- --nocapture`): human distance
+/// MAE 7.57 cm, object distance MAE 0.93 cm, part accuracy 0.372 (correspondence 41.4 cm,
+/// orientation 78.1°, not floored). The session-4 weights had 4.80 cm, 1.33 cm and 0.315 here:
+/// on this sparse 160×120 capture, far from the 640×480 frames both were trained on, the new
+/// weights' human distances are worse, while on the 60 held-out 640×480 validation frames they
+/// are better (1.00 against 1.51 cm, MODEL_CARD.md). Floors: the measured value with a 25–50 %
+/// margin. **Re-measure when the shipped weights change.**
+const SHIPPED_MAX_DIST_HUMAN_MAE_CM: f64 = 9.5;
 /// Object distance MAE floor (cm), as above.
 const SHIPPED_MAX_DIST_OBJECT_MAE_CM: f64 = 2.0;
 /// Part accuracy floor (fraction), as above.
-const SHIPPED_MIN_PART_ACCURACY: f64 = 0.25;
+const SHIPPED_MIN_PART_ACCURACY: f64 = 0.3;
 
 #[test]
 fn metrics_by_hand_and_shipped_weights_quality_floor() {
