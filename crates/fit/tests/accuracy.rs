@@ -44,9 +44,9 @@ struct Limits {
 }
 
 /// `fit-input`. Measured in session 8 with the shape prior at 1e3 (and upright first cold
-/// starts): SMPL v2v 3.33, object Chamfer 3.98, symmetry-aware object v2v 3.12 cm; limits = those
-/// + 25 % + 0.3 cm. (At 4d7e22b, session 6, with the shape prior at 1: 3.69, 5.35, 4.51 cm; limits
-/// then 4.95, 7.0, 5.95.)
+/// starts): SMPL v2v 3.33, object Chamfer 3.98, symmetry-aware object v2v 3.12 cm; the limits are
+/// those plus 25 % plus 0.3 cm. (At 4d7e22b, session 6, with the shape prior at 1: 3.69, 5.35,
+/// 4.51 cm; limits then 4.95, 7.0, 5.95.)
 const FIT_INPUT: Limits = Limits { smpl_v2v: 4.46, obj_chamfer: 5.28, obj_v2v_sym: 4.2 };
 
 /// `behave` with the shipped weights (`behave_net::shipped`) and the default configuration.
