@@ -127,19 +127,20 @@ impl NetInput {
             InputFrame::Camera => 0.0,
             InputFrame::HumanObject => human_object_yaw(human, object),
         };
-        let turn = |c: &[[f32; 3]]| -> Vec<[f32; 3]> {
+        // In the camera frame (yaw 0) the clouds are used as they are, not copied.
+        fn turn(c: &[[f32; 3]], yaw: f32) -> std::borrow::Cow<'_, [[f32; 3]]> {
             if yaw == 0.0 {
-                c.to_vec()
+                c.into()
             } else {
-                c.iter().map(|p| turn_about_vertical(*p, -yaw)).collect()
+                c.iter().map(|p| turn_about_vertical(*p, -yaw)).collect::<Vec<_>>().into()
             }
-        };
-        let (human_g, object_g) = (turn(human), turn(object));
+        }
+        let (human_g, object_g) = (turn(human, yaw), turn(object, yaw));
         let centre_g = robust_centre(&human_g, &object_g);
         let centre = turn_about_vertical(centre_g, yaw);
         let mut voxels = VoxelGrid::new(-1.0, 1.0, resolution, 2)?;
         let mut dropped = 0;
-        for (channel, cloud) in [&human_g, &object_g].into_iter().enumerate() {
+        for (channel, cloud) in [&*human_g, &*object_g].into_iter().enumerate() {
             let inside: Vec<[f32; 3]> = cloud
                 .iter()
                 .map(|p| [p[0] - centre_g[0], p[1] - centre_g[1], p[2] - centre_g[2]])

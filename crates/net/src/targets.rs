@@ -293,13 +293,7 @@ pub fn rotate_about_vertical(sample: &mut TrainingSample, angle: f32, pivot: [f3
     sample.human_cloud.iter_mut().for_each(rot);
     sample.object_cloud.iter_mut().for_each(rot);
     sample.points.iter_mut().for_each(rot);
-    let turn = |o: &mut [f32; 9]| {
-        for r in 0..3 {
-            let (x, z) = (o[r * 3], o[r * 3 + 2]);
-            o[r * 3] = c * x + s * z;
-            o[r * 3 + 2] = -s * x + c * z;
-        }
-    };
+    let turn = |o: &mut [f32; 9]| *o = crate::input::turn_axes(o, angle);
     turn(&mut sample.orientation);
     sample.orientation_alternatives.iter_mut().for_each(turn);
 }
